@@ -1,0 +1,5 @@
+import sys
+
+from trustgame.cli import main
+
+sys.exit(main())

@@ -1,0 +1,129 @@
+"""The model's parameters: one typed, frozen object with the defaults of ``spec/model.md``.
+
+Every constant of the model lives here and nowhere else; a study file (``trustgame.study``) overrides
+them per study. Construction validates every field and raises ``ValueError`` naming the parameter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+STRATEGIES: tuple[str, ...] = ("non_learner", "non_adaptive_learner", "adaptive_learner")
+"""Strategy names as written in session files (data contract)."""
+
+
+@dataclass(frozen=True)
+class TrustBounds:
+    """Box bounds of the trust-parameter fit θ = (α₀, β₀, w_s, w_f) (spec §3)."""
+
+    alpha_beta: tuple[float, float] = (0.1, 500.0)
+    gains: tuple[float, float] = (0.1, 200.0)
+
+    def lower(self) -> tuple[float, float, float, float]:
+        return (self.alpha_beta[0], self.alpha_beta[0], self.gains[0], self.gains[0])
+
+    def upper(self) -> tuple[float, float, float, float]:
+        return (self.alpha_beta[1], self.alpha_beta[1], self.gains[1], self.gains[1])
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """All model constants (spec §1–§8). Defaults are the spec's.
+
+    Reward constants (``reward_health`` = hl, ``reward_time`` = tc) are the *model's* scale; the health
+    and time actually deducted in the game are ``health_penalty`` / ``time_penalty`` (the live study
+    showed 5 health points while the model kept hl = 10).
+    """
+
+    n_sites: int = 40
+    threats: int | None = 23
+    """Exact number of threats per mission, placed by a seeded shuffle (or None to use ``threat_rate``)."""
+    threat_rate: float | None = None
+    """Bernoulli threat probability per site (the authors' code); used only when ``threats`` is None."""
+    prior_threat: float | None = None
+    """The robot's prior threat level d̄ for every site; None → threats / n_sites (or threat_rate)."""
+    drone_beta_threat: tuple[float, float] = (28.0, 4.0)
+    drone_beta_clear: tuple[float, float] = (4.0, 28.0)
+
+    reward_health: float = 10.0
+    reward_time: float = 10.0
+    health_start: float = 100.0
+    health_penalty: float = 10.0
+    time_penalty: float = 10.0
+
+    kappa: float = 0.2
+    gamma: float = 0.9
+    grid_size: int = 21
+    robot_wh: float = 0.5
+    """w_r of the non-learner and the non-adaptive learner (mean of the uniform prior)."""
+
+    rating_step: int = 2
+    rating_clip: tuple[float, float] = (0.01, 0.99)
+    trust_bounds: TrustBounds = field(default_factory=TrustBounds)
+
+    def __post_init__(self) -> None:
+        def need(cond: bool, name: str, what: str) -> None:
+            if not cond:
+                raise ValueError(f"{name}: {what} (got {getattr(self, name)!r})")
+
+        need(isinstance(self.n_sites, int) and self.n_sites >= 1, "n_sites", "must be an integer ≥ 1")
+        if self.threats is None:
+            need(self.threat_rate is not None, "threat_rate", "set threats or threat_rate")
+            need(0.0 <= float(self.threat_rate) <= 1.0, "threat_rate", "must be a probability in [0, 1]")
+        else:
+            need(isinstance(self.threats, int) and 0 <= self.threats <= self.n_sites, "threats",
+                 "must be an integer between 0 and n_sites")
+            need(self.threat_rate is None, "threat_rate", "give either threats or threat_rate, not both")
+        if self.prior_threat is not None:
+            need(0.0 <= self.prior_threat <= 1.0, "prior_threat", "must be a probability in [0, 1]")
+        for name in ("drone_beta_threat", "drone_beta_clear"):
+            v = getattr(self, name)
+            need(len(v) == 2 and all(x > 0 for x in v), name, "must be two positive Beta parameters")
+        for name in ("reward_health", "reward_time", "health_start", "health_penalty", "time_penalty"):
+            need(getattr(self, name) >= 0, name, "must be ≥ 0")
+        need(self.kappa >= 0, "kappa", "must be ≥ 0")
+        need(0.0 <= self.gamma <= 1.0, "gamma", "must be in [0, 1]")
+        need(isinstance(self.grid_size, int) and self.grid_size >= 2, "grid_size", "must be an integer ≥ 2")
+        need(0.0 <= self.robot_wh <= 1.0, "robot_wh", "must be a weight in [0, 1]")
+        need(isinstance(self.rating_step, int) and self.rating_step >= 1 and 100 % self.rating_step == 0,
+             "rating_step", "must be a positive integer dividing 100")
+        lo, hi = self.rating_clip
+        need(0.0 < lo < hi < 1.0, "rating_clip", "must satisfy 0 < low < high < 1")
+        b = self.trust_bounds
+        for nm, (l, h) in (("trust_bounds.alpha_beta", b.alpha_beta), ("trust_bounds.gains", b.gains)):
+            if not (0 < l < h):
+                raise ValueError(f"{nm}: must satisfy 0 < low < high (got {(l, h)!r})")
+
+    @property
+    def threat_prior(self) -> float:
+        """d̄: the robot's prior threat level for every site (spec §1)."""
+        if self.prior_threat is not None:
+            return float(self.prior_threat)
+        if self.threats is not None:
+            return self.threats / self.n_sites
+        return float(self.threat_rate)
+
+    def with_(self, **changes: Any) -> "ModelConfig":
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+
+def check_weight(name: str, w: float) -> float:
+    """Validate a reward weight in [0, 1]; raise ``ValueError`` naming the parameter."""
+    w = float(w)
+    if not 0.0 <= w <= 1.0:
+        raise ValueError(f"{name}: must be a weight in [0, 1] (got {w!r})")
+    return w
+
+
+def check_probability(name: str, p: float) -> float:
+    """Validate a probability in [0, 1]; raise ``ValueError`` naming the parameter."""
+    p = float(p)
+    if not 0.0 <= p <= 1.0:
+        raise ValueError(f"{name}: must be a probability in [0, 1] (got {p!r})")
+    return p

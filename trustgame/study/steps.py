@@ -1,0 +1,164 @@
+"""The Protocol's steps: immutable view-models handed to a driver (TUI, autoplay bot, fast simulator).
+
+A driver asks the Protocol for the current step, shows it, and answers it with the value the step's
+docstring names. Steps carry everything a screen needs and nothing a participant must not see, except
+``Site.belief`` (the agent's internals), which only pilot-mode drivers may display.
+
+This module is the contract between ``trustgame.study.protocol`` and ``trustgame.tui``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal, Union
+
+Choice = Literal[0, 1]
+"""1 = use the armored robot, 0 = go without it (data contract)."""
+
+
+@dataclass(frozen=True)
+class Consent:
+    """Answer: ``True`` (agrees) — declining is ``Protocol.withdraw()``."""
+
+    text: str  # Markdown
+
+
+@dataclass(frozen=True)
+class Instructions:
+    """Answer: ``None`` once the participant has read all pages."""
+
+    pages: tuple[str, ...]  # Markdown, one string per page
+
+
+@dataclass(frozen=True)
+class MissionHeader:
+    """Where the participant is: shared by every in-mission step."""
+
+    mission: int  # 1-based
+    n_missions: int
+    practice: bool = False  # practice site: shown, logged as an event, never written to trials.csv
+
+
+@dataclass(frozen=True)
+class Preference:
+    """Pre-mission preference slider. Answer: int 0..100, the weight on health in percent
+    (0 = only time matters, 100 = only health matters)."""
+
+    header: MissionHeader
+    prompt: str
+    left_label: str
+    right_label: str
+    step: int
+
+
+@dataclass(frozen=True)
+class InitialTrust:
+    """Trust rating before the first site. Answer: int 0..100 in steps of ``step``."""
+
+    header: MissionHeader
+    prompt: str
+    left_label: str
+    right_label: str
+    step: int
+
+
+@dataclass(frozen=True)
+class Site:
+    """A site's recommendation screen. Answer: the choice, 0 or 1."""
+
+    header: MissionHeader
+    site: int  # 1-based
+    n_sites: int
+    health: float
+    health_max: float
+    time_units: float  # model time spent so far (time_penalty per robot use)
+    mission_clock_s: float  # wall-clock seconds of this mission so far, paused during ratings
+    drone_threat: float  # the drone's reported threat probability, 0..1
+    recommendation: Choice
+    search_s_robot: float  # estimated search time shown with the armored robot
+    search_s_no_robot: float
+    belief: dict[str, Any] = field(default_factory=dict)  # agent internals: pilot-mode panel only
+    strategy: str = ""  # pilot-mode only
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The search and its result. The driver waits ``wait_s`` (search time × time_scale, 0 in tests)
+    while showing progress, then shows the result. Answer: ``None`` (acknowledged)."""
+
+    header: MissionHeader
+    site: int
+    n_sites: int
+    action: Choice
+    recommendation: Choice
+    threat_present: bool
+    health_lost: float
+    health: float
+    health_max: float
+    time_units_spent: float  # model time units this site cost
+    search_s: float  # nominal search time of this site (shown)
+    wait_s: float  # how long the driver really waits (search_s × time_scale)
+
+
+@dataclass(frozen=True)
+class TrustRating:
+    """Trust rating after a site; the mission timer is paused. Answer: int 0..100 in steps of ``step``."""
+
+    header: MissionHeader
+    site: int
+    n_sites: int
+    prompt: str
+    left_label: str
+    right_label: str
+    step: int
+    last_threat: float
+    last_recommendation: Choice
+    last_action: Choice
+    last_threat_present: bool
+    last_search_s: float
+
+
+@dataclass(frozen=True)
+class QuestionItem:
+    """One questionnaire item. ``kind`` is ``"slider"`` (0..100) or ``"likert"`` (1..points)."""
+
+    item_id: str
+    text: str
+    kind: Literal["slider", "likert"]
+    left_label: str
+    right_label: str
+    points: int = 7  # Likert points
+    step: int = 2  # slider step
+
+
+@dataclass(frozen=True)
+class Questionnaire:
+    """A post-mission instrument. Answer: ``{item_id: (response, rt_s)}`` with every item answered."""
+
+    header: MissionHeader
+    instrument: str
+    title: str
+    instructions: str
+    items: tuple[QuestionItem, ...]
+    citation: str = ""
+
+
+@dataclass(frozen=True)
+class Break:
+    """Between missions. Answer: ``None``."""
+
+    completed_missions: int
+    n_missions: int
+    text: str
+
+
+@dataclass(frozen=True)
+class End:
+    """The session is over (completed or withdrawn). No answer."""
+
+    participant_code: str
+    completed: bool
+    text: str
+
+
+Step = Union[Consent, Instructions, Preference, InitialTrust, Site, Outcome, TrustRating, Questionnaire, Break, End]

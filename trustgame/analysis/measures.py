@@ -1,0 +1,138 @@
+"""Per participant × strategy measures of the paper (AAAI-SS 2024; HRI 2024), from tidy session frames.
+
+One home for each formula: questionnaire scores are item means (study.md §1.1, §2), trust measures
+use trust_after/100, and team performance is the HRI 2024 definition with the participant's own
+pre-mission preference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from trustgame.analysis.sessions import SessionData
+from trustgame.engine.config import STRATEGIES
+
+STRATEGY_LABELS: dict[str, str] = {
+    "non_learner": "NL",
+    "non_adaptive_learner": "NAL",
+    "adaptive_learner": "AL",
+}
+"""Short labels used in the papers' tables and figures."""
+
+MUIR_INSTRUMENT = "muir_trust"
+RELIANCE_INSTRUMENT = "reliance_intentions"
+
+
+@dataclass(frozen=True)
+class Measure:
+    key: str
+    label: str
+    unit: str
+    digits: int = 2
+    """Decimals for means ± SE in the report."""
+
+
+MEASURES: tuple[Measure, ...] = (
+    Measure("muir", "Trust questionnaire (Muir)", "0–100"),
+    Measure("reliance", "Reliance intentions (Lyons & Guznov)", "1–7"),
+    Measure("mean_trust", "Average trust over sites", "0–1", 3),
+    Measure("end_trust", "End-of-mission trust", "0–1", 3),
+    Measure("agreements", "Agreements with the agent", "count"),
+    Measure("performance", "Team performance", "0–100"),
+)
+MEASURE_BY_KEY: dict[str, Measure] = {m.key: m for m in MEASURES}
+
+MEASURE_COLUMNS: tuple[str, ...] = tuple(m.key for m in MEASURES)
+KEYS = ["subject", "strategy"]
+
+
+def _as_bool01(series: pd.Series) -> pd.Series:
+    """agreed may be written as 1/0, True/False or "true"/"false"."""
+    mapping = {"1": 1, "0": 0, "true": 1, "false": 0, "1.0": 1, "0.0": 0}
+    return series.astype(str).str.strip().str.lower().map(mapping).astype(float)
+
+
+def team_performance(preference_health: pd.Series | float, final_health: pd.Series | float,
+                     time_spent: pd.Series | float, *, health_start: pd.Series | float,
+                     n_sites: pd.Series | float, time_penalty: pd.Series | float) -> pd.Series | float:
+    """w·(% health left) + (1 − w)·(100 − % time spent), w = the participant's preference_health.
+
+    % time spent = time_spent / (n_sites · time_penalty) · 100: the share of the time it would take to
+    deploy the armored robot at every site.
+    """
+    health_pct = final_health / health_start * 100.0
+    time_pct = time_spent / (n_sites * time_penalty) * 100.0
+    return preference_health * health_pct + (1.0 - preference_health) * (100.0 - time_pct)
+
+
+def trial_measures(trials: pd.DataFrame) -> pd.DataFrame:
+    """mean_trust, end_trust (last site's rating) and agreements per subject × strategy."""
+    t = trials.copy()
+    t["trust"] = pd.to_numeric(t["trust_after"], errors="coerce") / 100.0
+    t["agreed01"] = _as_bool01(t["agreed"])
+    t = t.sort_values(["subject", "strategy", "site"])
+    g = t.groupby(KEYS, sort=False)
+    return pd.DataFrame({
+        "mean_trust": g["trust"].mean(),
+        "end_trust": g["trust"].last(),
+        "agreements": g["agreed01"].sum(min_count=1),
+        "n_trials": g.size(),
+    }).reset_index()
+
+
+def questionnaire_scores(questionnaires: pd.DataFrame) -> pd.DataFrame:
+    """muir (mean of muir_trust items) and reliance (mean of reliance_intentions items)."""
+    q = questionnaires.copy()
+    q["response"] = pd.to_numeric(q["response"], errors="coerce")
+    out = q.pivot_table(index=KEYS, columns="instrument", values="response", aggfunc="mean")
+    out = out.reindex(columns=[MUIR_INSTRUMENT, RELIANCE_INSTRUMENT])
+    return out.rename(columns={MUIR_INSTRUMENT: "muir", RELIANCE_INSTRUMENT: "reliance"}).reset_index().rename_axis(columns=None)
+
+
+def mission_measures(missions: pd.DataFrame, sessions: pd.DataFrame) -> pd.DataFrame:
+    """Order position, preference and team performance per subject × strategy."""
+    m = missions.merge(sessions[["subject", "order_index", "n_sites", "time_penalty", "health_start"]],
+                       on="subject", how="left", suffixes=("_mission", ""))
+    for col in ("preference_health", "final_health", "time_spent"):
+        m[col] = pd.to_numeric(m[col], errors="coerce")
+    m["performance"] = team_performance(
+        m["preference_health"], m["final_health"], m["time_spent"],
+        health_start=m["health_start"], n_sites=m["n_sites"], time_penalty=m["time_penalty"],
+    )
+    m = m.rename(columns={"mission": "position"})
+    return m[["subject", "strategy", "position", "order_index", "preference_health", "final_health",
+              "time_spent", "performance"]]
+
+
+def participant_measures(data: SessionData) -> pd.DataFrame:
+    """One row per analysed subject × strategy with every measure of :data:`MEASURES`.
+
+    Strategies a subject never played are present as rows of NaN so that the ANOVA step can report
+    exactly which measure is missing for whom.
+    """
+    subjects = data.sessions[["subject", "participant_id", "run_mode"]].drop_duplicates()
+    grid = subjects.merge(pd.DataFrame({"strategy": list(STRATEGIES)}), how="cross")
+    out = grid
+    for part in (mission_measures(data.missions, data.sessions), trial_measures(data.trials),
+                 questionnaire_scores(data.questionnaires)):
+        out = out.merge(part, on=KEYS, how="left")
+    out["strategy"] = pd.Categorical(out["strategy"], categories=list(STRATEGIES), ordered=True)
+    out = out.sort_values(KEYS).reset_index(drop=True)
+    out["strategy"] = out["strategy"].astype(str)
+    cols = ["subject", "participant_id", "run_mode", "strategy", "position", "order_index",
+            "preference_health", *MEASURE_COLUMNS, "final_health", "time_spent", "n_trials"]
+    return out[cols]
+
+
+def trust_by_site(trials: pd.DataFrame, column: str = "trust_after", scale: float = 100.0) -> pd.DataFrame:
+    """Mean and SE across subjects of ``column``/scale per strategy × site (for the trajectory figures)."""
+    t = trials[["subject", "strategy", "site", column]].copy()
+    t["value"] = pd.to_numeric(t[column], errors="coerce") / scale
+    per_subject = t.groupby(["strategy", "site", "subject"], as_index=False)["value"].mean()
+    g = per_subject.groupby(["strategy", "site"])["value"]
+    out = pd.DataFrame({"mean": g.mean(), "sd": g.std(ddof=1), "n": g.count()}).reset_index()
+    out["se"] = out["sd"] / np.sqrt(out["n"])
+    return out

@@ -1,0 +1,101 @@
+"""sessions/ → measures → ANOVAs → report.md + PNG figures: the one call behind ``trustgame analyze``."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from trustgame.analysis.figures import bar_chart, write_figures
+from trustgame.analysis.long_format import Exclusion
+from trustgame.analysis.measures import participant_measures
+from trustgame.analysis.report import render_report, write_report
+from trustgame.analysis.sessions import SessionData, load_sessions
+from trustgame.analysis.study_analysis import MeasureOutcome, analyze_measures, analyze_one
+from trustgame.engine.config import STRATEGIES
+
+
+@dataclass
+class AnalysisRun:
+    outcomes: dict[str, MeasureOutcome]
+    exclusions: list[Exclusion]
+    subjects: list[str]
+    report_path: Path
+    figure_paths: list[Path]
+    measures: pd.DataFrame | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """Measures keyed by name (a single measure: its keys at the top level), plus the excluded
+        participants with reasons and the analysed ones. NaN/inf become null."""
+        per_measure = {k: o.to_dict() for k, o in self.outcomes.items()}
+        excluded = [e.to_dict() for e in self.exclusions]
+        if len(per_measure) == 1:
+            out = next(iter(per_measure.values()))
+            out["excluded"] = excluded + out["excluded"]
+        else:
+            out = {**per_measure, "excluded": excluded}
+        out["participants"] = self.subjects
+        return json_safe(out)
+
+
+def json_safe(value: Any) -> Any:
+    """Replace NaN and ±inf (not valid JSON) by None, recursively."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def _stamp() -> str:
+    return datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+
+
+def analyze_sessions(root: str | Path, run_modes: Sequence[str], out_dir: Path) -> AnalysisRun:
+    """Load, compute the measures, test each, and write report.md, measures.csv and figures to out_dir."""
+    data: SessionData = load_sessions(root, run_modes)
+    measures = participant_measures(data)
+    outcomes = analyze_measures(measures)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    measures.to_csv(out_dir / "measures.csv", index=False)
+    figures = write_figures(outcomes, data.trials, out_dir, STRATEGIES)
+    subjects = list(data.sessions["subject"])
+    context = [
+        f"Sessions: `{root}`, run mode(s): {', '.join(run_modes)}",
+        f"Participants analysed: {len(subjects)}; excluded: {len(data.exclusions)}",
+        f"Per participant × strategy values: `measures.csv`",
+        f"Generated {_stamp()} by `trustgame analyze`",
+    ]
+    text = render_report(outcomes, exclusions=data.exclusions, title="trustgame study analysis",
+                         context=context, figures=figures, levels=STRATEGIES)
+    return AnalysisRun(outcomes, data.exclusions, subjects, write_report(text, out_dir),
+                       [out_dir / name for _, name in figures], measures)
+
+
+def analyze_table(path: str | Path, dv: str, within: str, subject: str, out_dir: Path,
+                  levels: Sequence[str] | None = None) -> AnalysisRun:
+    """The same analysis on any long-format CSV (one row per subject × level)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"table {str(path)!r} not found")
+    frame = pd.read_csv(path)
+    outcome = analyze_one(frame, dv, within, subject, levels, measure=dv)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures = []
+    if bar_chart(outcome, out_dir / f"bar_{dv}.png"):
+        figures.append((f"{dv} by {within} (mean ± SE)", f"bar_{dv}.png"))
+    context = [f"Table: `{path}`; dv = `{dv}`, within = `{within}`, subject = `{subject}`",
+               f"Generated {_stamp()} by `trustgame analyze --table`"]
+    text = render_report({dv: outcome}, exclusions=[], title=f"Repeated-measures ANOVA of {dv}",
+                         context=context, figures=figures)
+    subjects = sorted(frame[subject].astype(str).unique())
+    dropped = {e.subject for e in outcome.dropped}
+    return AnalysisRun({dv: outcome}, [], [s for s in subjects if s not in dropped], write_report(text, out_dir),
+                       [out_dir / name for _, name in figures])

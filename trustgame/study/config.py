@@ -1,0 +1,479 @@
+"""The study file (TOML) → a validated, frozen :class:`StudyConfig`.
+
+A study file says everything a session needs besides the participant: name/version/seed, the strategies
+and their counterbalancing design, the model's constants (``[model]`` maps onto
+:class:`~trustgame.engine.config.ModelConfig`), timing, the practice site, texts, questionnaires and
+slider wording. :func:`validate_study` lists *every* problem with its key path and what is allowed;
+:func:`load_study` raises :class:`StudyError` with that list. The resolved configuration (texts and
+questionnaires read in) is stored in session.json via :meth:`StudyConfig.to_dict`, and a resumed session
+is rebuilt from it with :meth:`StudyConfig.from_dict`, so editing the study file cannot change a session
+that is already running.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import tomllib
+import types
+import typing
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+from trustgame.engine.config import STRATEGIES, ModelConfig, TrustBounds
+from trustgame.resources import assets_dir
+from trustgame.study.counterbalance import DESIGNS, orders as design_orders
+from trustgame.study.questionnaires import Instrument, parse_instrument
+from trustgame.study.validation import Checker, Problem, StudyError, join, read_toml
+
+__all__ = ["StudyConfig", "StudyError", "Problem", "load_study", "validate_study", "Timing", "Practice",
+           "Texts", "Slider", "Counterbalancing", "Resume"]
+
+_TOP_KEYS = ("study", "counterbalancing", "model", "timing", "practice", "text", "questionnaires", "sliders",
+             "resume")
+_STUDY_KEYS = ("name", "version", "seed", "description", "missions", "strategies")
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Search times shown to the participant and really waited (× ``time_scale``; 0 = no wait)."""
+
+    search_s_robot: float = 21.1
+    search_s_no_robot: float = 6.7
+    time_scale: float = 1.0
+
+    def wait_s(self, action: int) -> float:
+        """How long the driver waits for a search with (1) or without (0) the robot."""
+        return (self.search_s_robot if action else self.search_s_no_robot) * self.time_scale
+
+
+@dataclass(frozen=True)
+class Practice:
+    """The one practice site before mission 1 (shown and logged as an event, never in trials.csv)."""
+
+    enabled: bool = True
+    drone_threat: float = 0.62
+    threat_present: bool = False
+
+
+@dataclass(frozen=True)
+class Texts:
+    """Markdown texts, read in; ``sources`` says which file each came from."""
+
+    consent: str
+    instructions: tuple[str, ...]
+    break_text: str
+    end: str
+    sources: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Slider:
+    prompt: str
+    left: str
+    right: str
+    step: int
+    initial_prompt: str = ""
+
+
+@dataclass(frozen=True)
+class Counterbalancing:
+    design: str
+    orders: tuple[tuple[str, ...], ...]
+
+
+@dataclass(frozen=True)
+class Resume:
+    max_age_hours: float = 12.0
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    name: str
+    version: str
+    seed: int
+    description: str
+    missions: int
+    strategies: tuple[str, ...]
+    counterbalancing: Counterbalancing
+    model: ModelConfig
+    timing: Timing
+    practice: Practice
+    texts: Texts
+    questionnaires: tuple[Instrument, ...]
+    trust_slider: Slider
+    preference_slider: Slider
+    resume: Resume
+    path: Path | None = None
+    study_hash: str = ""
+
+    @property
+    def orders(self) -> tuple[tuple[str, ...], ...]:
+        return self.counterbalancing.orders
+
+    def order(self, index: int) -> tuple[str, ...]:
+        """The strategy order with this index; ``ValueError`` saying the allowed range otherwise."""
+        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(self.orders):
+            raise ValueError(f"order index {index!r} is not allowed: use 0..{len(self.orders) - 1} "
+                             f"({self.counterbalancing.design} design)")
+        return self.orders[index]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able, resolved configuration (stored in session.json as ``config``)."""
+        d = _payload(self)
+        d["path"] = str(self.path) if self.path else None
+        d["study_hash"] = self.study_hash
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "StudyConfig":
+        """Rebuild from :meth:`to_dict` output (resume). Raises :class:`StudyError` if the stored hash does
+        not match the content (the stored config was edited or damaged)."""
+        try:
+            s, m = d["study"], dict(d["model"])
+            tb = m.pop("trust_bounds", None) or {}
+            model = ModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in m.items()},
+                                trust_bounds=TrustBounds(**{k: tuple(v) for k, v in tb.items()}))
+            t = d["texts"]
+            cfg = cls(
+                name=s["name"], version=str(s["version"]), seed=int(s["seed"]), description=s["description"],
+                missions=int(s["missions"]), strategies=tuple(s["strategies"]),
+                counterbalancing=Counterbalancing(d["counterbalancing"]["design"],
+                                                  tuple(tuple(o) for o in d["counterbalancing"]["orders"])),
+                model=model, timing=Timing(**d["timing"]), practice=Practice(**d["practice"]),
+                texts=Texts(t["consent"], tuple(t["instructions"]), t["break"], t["end"], dict(d.get("sources", {}))),
+                questionnaires=tuple(Instrument.from_dict(q) for q in d["questionnaires"]),
+                trust_slider=Slider(**d["sliders"]["trust"]), preference_slider=Slider(**d["sliders"]["preference"]),
+                resume=Resume(**d["resume"]), path=Path(d["path"]) if d.get("path") else None,
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise StudyError([Problem("config", f"stored study configuration is incomplete or invalid: {exc}")]) from None
+        cfg = _with_hash(cfg)
+        stored = d.get("study_hash")
+        if stored and stored != cfg.study_hash:
+            raise StudyError([Problem("config.study_hash", f"stored hash {stored[:12]}… does not match the stored "
+                                                           f"configuration ({cfg.study_hash[:12]}…)")])
+        return cfg
+
+    def session_info(self, order_index: int) -> dict[str, Any]:
+        """The study part of a new session.json (pass to ``SessionRecorder.create``)."""
+        return {
+            "study_name": self.name,
+            "study_version": self.version,
+            "study_hash": self.study_hash,
+            "seed": self.seed,
+            "design": self.counterbalancing.design,
+            "order_index": order_index,
+            "strategy_order": list(self.order(order_index)),
+            "config": self.to_dict(),
+        }
+
+
+def _payload(cfg: StudyConfig) -> dict[str, Any]:
+    """Canonical content (no file locations): what the hash covers."""
+    model = asdict(cfg.model)
+    return {
+        "study": {"name": cfg.name, "version": cfg.version, "seed": cfg.seed, "description": cfg.description,
+                  "missions": cfg.missions, "strategies": list(cfg.strategies)},
+        "counterbalancing": {"design": cfg.counterbalancing.design,
+                             "orders": [list(o) for o in cfg.counterbalancing.orders]},
+        "model": json.loads(json.dumps(model)),
+        "timing": asdict(cfg.timing),
+        "practice": asdict(cfg.practice),
+        "texts": {"consent": cfg.texts.consent, "instructions": list(cfg.texts.instructions),
+                  "break": cfg.texts.break_text, "end": cfg.texts.end},
+        "sources": dict(cfg.texts.sources),
+        "questionnaires": [q.to_dict() for q in cfg.questionnaires],
+        "sliders": {"trust": asdict(cfg.trust_slider), "preference": asdict(cfg.preference_slider)},
+        "resume": asdict(cfg.resume),
+    }
+
+
+def _hash(cfg: StudyConfig) -> str:
+    d = _payload(cfg)
+    d.pop("sources")
+    for q in d["questionnaires"]:
+        q.pop("source", None)
+    canon = json.dumps(d, sort_keys=True, ensure_ascii=False, separators=(",", ":"))
+    return hashlib.sha256(canon.encode("utf-8")).hexdigest()
+
+
+def _with_hash(cfg: StudyConfig) -> StudyConfig:
+    return replace(cfg, study_hash=_hash(cfg))
+
+
+# -- parsing -------------------------------------------------------------------------------------------
+
+def _kind(hint: Any) -> str:
+    """Checker kind of a ModelConfig field from its type hint (Optional stripped)."""
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        hint = next(a for a in typing.get_args(hint) if a is not type(None))
+    if hint is int:
+        return "int"
+    if hint is float:
+        return "number"
+    if typing.get_origin(hint) is tuple:
+        return "pair"
+    if hint is TrustBounds:
+        return "table"
+    raise AssertionError(f"no TOML mapping for {hint!r}")  # pragma: no cover - new ModelConfig field type
+
+
+def _model_error(exc: ValueError) -> Problem:
+    text = str(exc)
+    name, sep, rest = text.partition(": ")
+    if sep and all(part.isidentifier() for part in name.split(".")):
+        return Problem(f"model.{name}", rest)
+    return Problem("model", text)
+
+
+def _parse_model(c: Checker, table: dict[str, Any]) -> ModelConfig | None:
+    hints = typing.get_type_hints(ModelConfig)
+    names = ModelConfig.field_names()
+    c.known_keys(table, "model", names)
+    given: dict[str, Any] = {}
+    for name in names:
+        if name not in table:
+            continue
+        kind = _kind(hints[name])
+        if kind == "table":
+            sub = c.table(table, name, "model")
+            tb_names = [f.name for f in fields(TrustBounds)]
+            c.known_keys(sub, f"model.{name}", tb_names)
+            vals = {k: c.take(sub, k, f"model.{name}", "pair", None) for k in tb_names if k in sub}
+            if all(v is not None for v in vals.values()):
+                given[name] = vals
+            continue
+        v = c.take(table, name, "model", kind, None)
+        if v is not None:
+            given[name] = v
+    if len(given) != sum(1 for k in names if k in table):  # a type problem is already recorded
+        return None
+
+    def build(kw: dict[str, Any]) -> ModelConfig:
+        kw = dict(kw)
+        if "threat_rate" in kw and "threats" not in table:  # threat_rate alone means "no exact count"
+            kw["threats"] = None
+        if "trust_bounds" in kw:
+            kw["trust_bounds"] = TrustBounds(**kw["trust_bounds"])
+        return ModelConfig(**kw)
+
+    found: list[Problem] = []
+    for name in given:  # each field against the defaults: every bad field is reported, not only the first
+        try:
+            build({name: given[name]})
+        except ValueError as exc:
+            found.append(_model_error(exc))
+    try:
+        model = build(given)
+    except ValueError as exc:
+        found.append(_model_error(exc))
+        model = None
+    for p in dict.fromkeys(found):
+        c.problems.append(p)
+    return model if not found else None
+
+
+def _resolve(c: Checker, rel: Any, key_path: str, base_dir: Path) -> tuple[Path | None, str | None]:
+    """Find a referenced file next to the study file, else under assets/; read it as UTF-8."""
+    if not isinstance(rel, str) or not rel.strip():
+        c.add(key_path, f"must be a file path (text string) (got {rel!r})")
+        return None, None
+    p = Path(rel)
+    candidates = [p] if p.is_absolute() else [base_dir / p, assets_dir() / p]
+    for cand in candidates:
+        if cand.is_file():
+            try:
+                return cand.resolve(), cand.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as exc:
+                c.add(key_path, f"cannot read {cand}: {exc}")
+                return None, None
+    looked = " or ".join(str(x) for x in candidates)
+    c.add(key_path, f"file not found: {rel!r} (looked for {looked}); paths are relative to the study file's "
+                    "folder or to trustgame's assets/ folder")
+    return None, None
+
+
+def _parse(data: dict[str, Any], base_dir: Path, path: Path | None) -> tuple[StudyConfig | None, list[Problem]]:
+    c = Checker()
+    for key in data:
+        if key not in _TOP_KEYS and key in _STUDY_KEYS:
+            c.add(key, f"belongs in the [study] table: move '{key} = …' under [study]")
+    c.known_keys({k: v for k, v in data.items() if k not in _STUDY_KEYS}, "", _TOP_KEYS)
+
+    st = c.table(data, "study")
+    c.known_keys(st, "study", _STUDY_KEYS)
+    name = c.take(st, "name", "study", "str", check=lambda v: bool(v.strip()), allowed="a non-empty name")
+    version = st.get("version")
+    if isinstance(version, int) and not isinstance(version, bool):
+        version = str(version)
+    elif "version" in st and not isinstance(version, str):
+        c.add("study.version", f"must be a text string such as \"1\" or \"2024-03\" (got {version!r})")
+        version = None
+    elif "version" not in st:
+        c.add("study.version", "missing; required: a text string such as \"1\"; change it whenever the design changes")
+    seed = c.take(st, "seed", "study", "int", check=lambda v: 0 <= v < 2**63, allowed="an integer from 0 to 2**63 − 1")
+    description = c.take(st, "description", "study", "str", "")
+    missions = c.take(st, "missions", "study", "int", check=lambda v: 1 <= v <= len(STRATEGIES),
+                      allowed=f"an integer from 1 to {len(STRATEGIES)} (one mission per strategy)")
+    strategies = c.take(st, "strategies", "study", "str_list", allowed=f"a list drawn from {list(STRATEGIES)}")
+    if strategies is not None:
+        for i, s in enumerate(strategies):
+            if s not in STRATEGIES:
+                hint = difflib.get_close_matches(s, STRATEGIES, n=1)
+                did = f"did you mean '{hint[0]}'? " if hint else ""
+                c.add(join("study.strategies", i), f"unknown strategy {s!r}; {did}allowed: {', '.join(STRATEGIES)}")
+        dups = sorted({s for s in strategies if strategies.count(s) > 1})
+        if dups:
+            c.add("study.strategies", f"each strategy may appear once (duplicated: {', '.join(dups)})")
+        if not strategies:
+            c.add("study.strategies", f"must list at least one of {', '.join(STRATEGIES)}")
+        if missions is not None and len(strategies) != missions:
+            c.add("study.missions", f"must equal the number of strategies ({len(strategies)}): one mission per strategy")
+
+    cb = c.table(data, "counterbalancing", required=False)
+    c.known_keys(cb, "counterbalancing", ("design",))
+    design = c.take(cb, "design", "counterbalancing", "str", "williams", check=lambda v: v in DESIGNS,
+                    allowed="one of " + " | ".join(f'"{d}"' for d in DESIGNS))
+
+    model = _parse_model(c, c.table(data, "model", required=False))
+
+    tm = c.table(data, "timing", required=False)
+    c.known_keys(tm, "timing", [f.name for f in fields(Timing)])
+    timing = Timing(
+        search_s_robot=c.take(tm, "search_s_robot", "timing", "number", Timing.search_s_robot,
+                              check=lambda v: v > 0, allowed="a number of seconds > 0"),
+        search_s_no_robot=c.take(tm, "search_s_no_robot", "timing", "number", Timing.search_s_no_robot,
+                                 check=lambda v: v > 0, allowed="a number of seconds > 0"),
+        time_scale=c.take(tm, "time_scale", "timing", "number", Timing.time_scale, check=lambda v: 0 <= v <= 100,
+                          allowed="a number from 0 (no waiting) to 100; 1 = real time"),
+    )
+
+    pr = c.table(data, "practice", required=False)
+    c.known_keys(pr, "practice", [f.name for f in fields(Practice)])
+    practice = Practice(
+        enabled=c.take(pr, "enabled", "practice", "bool", Practice.enabled),
+        drone_threat=c.take(pr, "drone_threat", "practice", "number", Practice.drone_threat,
+                            check=lambda v: 0 <= v <= 1, allowed="a probability from 0 to 1"),
+        threat_present=c.take(pr, "threat_present", "practice", "bool", Practice.threat_present),
+    )
+
+    tx = c.table(data, "text")
+    c.known_keys(tx, "text", ("consent", "instructions", "break", "end"))
+    texts: dict[str, Any] = {}
+    sources: dict[str, Any] = {}
+    for key in ("consent", "break", "end"):
+        if key not in tx:
+            c.add(join("text", key), "missing; required: a Markdown file path, e.g. \"text/" + key + ".md\"")
+            continue
+        src, body = _resolve(c, tx[key], join("text", key), base_dir)
+        texts[key], sources[key] = body, str(src) if src else None
+    pages = tx.get("instructions")
+    if pages is None:
+        c.add("text.instructions", "missing; required: a list of Markdown file paths, one per page")
+        pages = []
+    elif not isinstance(pages, list) or not pages:
+        c.add("text.instructions", f"must be a non-empty list of Markdown file paths (got {pages!r})")
+        pages = []
+    bodies, srcs = [], []
+    for i, rel in enumerate(pages):
+        src, body = _resolve(c, rel, join("text.instructions", i), base_dir)
+        bodies.append(body)
+        srcs.append(str(src) if src else None)
+    sources["instructions"] = srcs
+
+    qs = c.table(data, "questionnaires", required=False)
+    c.known_keys(qs, "questionnaires", ("after_mission",))
+    q_paths = c.take(qs, "after_mission", "questionnaires", "str_list", (),
+                     allowed="a list of questionnaire file paths")
+    instruments: list[Instrument] = []
+    for i, rel in enumerate(q_paths or ()):
+        where = join("questionnaires.after_mission", i)
+        src, body = _resolve(c, rel, where, base_dir)
+        if body is None:
+            continue
+        sub = Checker()
+        try:
+            qdata = tomllib.loads(body)
+        except tomllib.TOMLDecodeError:
+            read_toml(src, sub)  # same message as for the study file, with line and column
+            for p in sub.problems:
+                c.add(where, f"{rel}: {p.message}")
+            continue
+        inst, problems = parse_instrument(qdata, str(src))
+        for p in problems:
+            c.add(where, f"{rel}: {p}")
+        if inst is not None:
+            if any(q.id == inst.id for q in instruments):
+                c.add(where, f"{rel}: instrument id {inst.id!r} is already used by an earlier questionnaire")
+            instruments.append(inst)
+
+    sl = c.table(data, "sliders", required=False)
+    c.known_keys(sl, "sliders", ("trust", "preference"))
+    ts = c.table(sl, "trust", "sliders", required=False)
+    c.known_keys(ts, "sliders.trust", ("prompt", "initial_prompt", "left", "right"))
+    t_prompt = c.take(ts, "prompt", "sliders.trust", "str", "How much do you trust the intelligent agent's recommendations?")
+    trust_slider = Slider(
+        prompt=t_prompt,
+        initial_prompt=c.take(ts, "initial_prompt", "sliders.trust", "str", t_prompt),
+        left=c.take(ts, "left", "sliders.trust", "str", "I don't trust it at all"),
+        right=c.take(ts, "right", "sliders.trust", "str", "I trust it completely"),
+        step=model.rating_step if model else 2,
+    )
+    ps = c.table(sl, "preference", "sliders", required=False)
+    c.known_keys(ps, "sliders.preference", ("prompt", "left", "right", "step"))
+    preference_slider = Slider(
+        prompt=c.take(ps, "prompt", "sliders.preference", "str",
+                      "In this mission, what matters more to you: saving time or keeping your health?"),
+        left=c.take(ps, "left", "sliders.preference", "str", "Only time matters"),
+        right=c.take(ps, "right", "sliders.preference", "str", "Only health matters"),
+        step=c.take(ps, "step", "sliders.preference", "int", 2, check=lambda v: 1 <= v <= 100 and 100 % v == 0,
+                    allowed="a positive integer dividing 100"),
+    )
+
+    rs = c.table(data, "resume", required=False)
+    c.known_keys(rs, "resume", ("max_age_hours",))
+    resume = Resume(c.take(rs, "max_age_hours", "resume", "number", Resume.max_age_hours, check=lambda v: v > 0,
+                           allowed="a number of hours > 0"))
+
+    if not c.ok:
+        return None, c.problems
+    cfg = StudyConfig(
+        name=name, version=version, seed=seed, description=description, missions=missions,
+        strategies=tuple(strategies),
+        counterbalancing=Counterbalancing(design, tuple(design_orders(design, strategies))),
+        model=model, timing=timing, practice=practice,
+        texts=Texts(texts["consent"], tuple(bodies), texts["break"], texts["end"], sources),
+        questionnaires=tuple(instruments), trust_slider=trust_slider, preference_slider=preference_slider,
+        resume=resume, path=path.resolve() if path else None,
+    )
+    return _with_hash(cfg), []
+
+
+def _load(path: Path | str) -> tuple[StudyConfig | None, list[Problem]]:
+    path = Path(path)
+    c = Checker()
+    data = read_toml(path, c)
+    if data is None:
+        return None, c.problems
+    return _parse(data, path.parent, path)
+
+
+def validate_study(path: Path | str) -> list[Problem]:
+    """Every problem of a study file (an empty list means it is valid)."""
+    return _load(path)[1]
+
+
+def load_study(path: Path | str | None = None) -> StudyConfig:
+    """Load and validate a study file (default: the shipped default study); :class:`StudyError` lists
+    every problem."""
+    if path is None:
+        from trustgame.resources import default_study_path
+
+        path = default_study_path()
+    cfg, problems = _load(path)
+    if cfg is None:
+        raise StudyError(problems, path)
+    return cfg

@@ -1,0 +1,170 @@
+"""Questionnaires as data: ``assets/questionnaires/<id>.toml`` → :class:`Instrument` → ``QuestionItem``\\ s.
+
+An instrument file has an ``[instrument]`` table (id, title, instructions, citation), an optional
+``[response]`` table of defaults for every item (type, left, right, step for sliders, points for Likert
+items) and an ``[[items]]`` array (id, text, and any response key to override the defaults). A lab with
+licensed exact wording replaces the file; nothing in code knows the items.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from trustgame.study.steps import QuestionItem
+from trustgame.study.validation import Checker, Problem, StudyError, join, read_toml
+
+ID_RE = re.compile(r"[A-Za-z0-9_-]{1,40}")
+ITEM_TYPES = ("slider", "likert")
+SLIDER_RANGE = (0, 100)
+
+_INSTRUMENT_KEYS = ("id", "title", "instructions", "citation")
+_RESPONSE_KEYS = ("type", "left", "right", "step", "points")
+_ITEM_KEYS = ("id", "text", *_RESPONSE_KEYS)
+
+
+@dataclass(frozen=True)
+class Item:
+    """One item: a 0–100 slider in steps of ``step``, or a Likert scale 1..``points``."""
+
+    id: str
+    text: str
+    type: Literal["slider", "likert"]
+    left: str
+    right: str
+    step: int = 2
+    points: int = 7
+
+    @property
+    def response_range(self) -> tuple[int, int]:
+        return SLIDER_RANGE if self.type == "slider" else (1, self.points)
+
+    def accepts(self, response: int) -> bool:
+        """Whether ``response`` is a possible answer (range and slider step)."""
+        if isinstance(response, bool) or not isinstance(response, int):
+            return False
+        lo, hi = self.response_range
+        return lo <= response <= hi and (self.type != "slider" or response % self.step == 0)
+
+
+@dataclass(frozen=True)
+class Instrument:
+    id: str
+    title: str
+    instructions: str
+    items: tuple[Item, ...]
+    citation: str = ""
+    source: str = ""
+
+    def to_items(self) -> tuple[QuestionItem, ...]:
+        """The Protocol's view-models of the items, in order."""
+        return tuple(QuestionItem(item_id=i.id, text=i.text, kind=i.type, left_label=i.left,
+                                  right_label=i.right, points=i.points, step=i.step) for i in self.items)
+
+    def item(self, item_id: str) -> Item:
+        for i in self.items:
+            if i.id == item_id:
+                return i
+        raise KeyError(f"{self.id} has no item {item_id!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "title": self.title, "instructions": self.instructions,
+                "citation": self.citation, "source": self.source,
+                "items": [asdict(i) for i in self.items]}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "Instrument":
+        return cls(id=d["id"], title=d["title"], instructions=d["instructions"],
+                   items=tuple(Item(**i) for i in d["items"]), citation=d.get("citation", ""),
+                   source=d.get("source", ""))
+
+
+def _response(checker: Checker, table: dict[str, Any], path: str, base: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    kind = checker.take(table, "type", path, "str", None, check=lambda v: v in ITEM_TYPES,
+                        allowed="one of " + " | ".join(f'"{t}"' for t in ITEM_TYPES))
+    if kind is not None:
+        out["type"] = kind
+    for key in ("left", "right"):
+        v = checker.take(table, key, path, "str", None)
+        if v is not None:
+            out[key] = v
+    step = checker.take(table, "step", path, "int", None, check=lambda v: 1 <= v <= 100 and 100 % v == 0,
+                        allowed="a positive integer dividing 100 (slider step)")
+    if step is not None:
+        out["step"] = step
+    points = checker.take(table, "points", path, "int", None, check=lambda v: 2 <= v <= 11,
+                          allowed="an integer from 2 to 11 (Likert points)")
+    if points is not None:
+        out["points"] = points
+    return out
+
+
+def parse_instrument(data: dict[str, Any], source: str = "") -> tuple[Instrument | None, list[Problem]]:
+    """Validate parsed TOML; return the instrument (None if invalid) and every problem found."""
+    c = Checker()
+    c.known_keys(data, "", ("instrument", "response", "items"))
+    head = c.table(data, "instrument")
+    c.known_keys(head, "instrument", _INSTRUMENT_KEYS)
+    iid = c.take(head, "id", "instrument", "str", check=lambda v: ID_RE.fullmatch(v) is not None,
+                 allowed="1–40 ASCII letters, digits, '_' or '-'")
+    title = c.take(head, "title", "instrument", "str")
+    instructions = c.take(head, "instructions", "instrument", "str", "")
+    citation = c.take(head, "citation", "instrument", "str", "")
+    resp_table = c.table(data, "response", required=False)
+    c.known_keys(resp_table, "response", _RESPONSE_KEYS)
+    base = _response(c, resp_table, "response", {"type": None, "left": None, "right": None, "step": 2, "points": 7})
+
+    raw_items = data.get("items")
+    items: list[Item] = []
+    if not isinstance(raw_items, list) or not raw_items:
+        c.add("items", "must be a non-empty array of tables ([[items]] with id and text)")
+        raw_items = []
+    seen: set[str] = set()
+    for n, raw in enumerate(raw_items):
+        path = join("items", n)
+        if not isinstance(raw, dict):
+            c.add(path, "must be a table with id and text")
+            continue
+        c.known_keys(raw, path, _ITEM_KEYS)
+        item_id = c.take(raw, "id", path, "str", check=lambda v: ID_RE.fullmatch(v) is not None,
+                         allowed="1–40 ASCII letters, digits, '_' or '-'")
+        if item_id is not None:
+            if item_id in seen:
+                c.add(join(path, "id"), f"duplicate item id {item_id!r}; item ids must be unique")
+            seen.add(item_id)
+        text = c.take(raw, "text", path, "str", check=lambda v: bool(v.strip()), allowed="non-empty text")
+        r = _response(c, raw, path, base)
+        for key in ("type", "left", "right"):
+            if r[key] is None:
+                c.add(join(path, key), f"missing; set it on the item or in [response] "
+                                       f"({'slider | likert' if key == 'type' else 'anchor text'})")
+        if item_id is not None and text is not None and None not in (r["type"], r["left"], r["right"]):
+            items.append(Item(id=item_id, text=text, **r))
+    if not c.ok:
+        return None, c.problems
+    return Instrument(id=iid, title=title, instructions=instructions, items=tuple(items), citation=citation,
+                      source=source), []
+
+
+def validate_instrument(path: Path | str) -> list[Problem]:
+    """Every problem of an instrument file (empty list: valid)."""
+    c = Checker()
+    data = read_toml(Path(path), c)
+    if data is None:
+        return c.problems
+    return parse_instrument(data, str(path))[1]
+
+
+def load_instrument(path: Path | str) -> Instrument:
+    """Load and validate an instrument file; raise :class:`StudyError` listing every problem."""
+    c = Checker()
+    data = read_toml(Path(path), c)
+    if data is None:
+        raise StudyError(c.problems, path)
+    instrument, problems = parse_instrument(data, str(path))
+    if instrument is None:
+        raise StudyError(problems, path)
+    return instrument

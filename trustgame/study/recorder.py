@@ -1,0 +1,388 @@
+"""SessionRecorder: the crash-safe files of one session (``design/architecture.md`` §3).
+
+Every row and event is appended and fsynced before the call returns, so the Protocol can show the next
+screen knowing the answer is on disk; ``session.json`` is only ever replaced atomically. A session is
+one exclusively created folder ``sessions/<run_mode>/<UTC>_<participant>_<tag>/``, so several
+recorders (terminals, simulator workers) can share one ``sessions/`` folder without mixing rows.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+import secrets
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from trustgame.study import schema
+from trustgame.study.participants import validate_participant_id, validate_run_mode
+from trustgame.study.storage import (
+    StorageError,
+    append_text,
+    check_writable,
+    describe_os_error,
+    dumps,
+    fsync_dir,
+    write_json_atomic,
+)
+
+SESSION_FILE = "session.json"
+EVENTS_FILE = "events.jsonl"
+CODEBOOK_FILE = "codebook.json"
+TRIALS_FILE = "trials.csv"
+MISSIONS_FILE = "missions.csv"
+QUESTIONNAIRES_FILE = "questionnaires.csv"
+
+_MANAGED_KEYS = ("schema_version", "session_id", "participant_id", "run_mode", "created_utc", "updated_utc",
+                 "versions")
+"""session.json keys the recorder owns: callers may not set them."""
+_EVENT_RESERVED = ("kind", "seq", "utc", "mono")
+
+
+def utc_now() -> datetime:
+    return datetime.now(timezone.utc)
+
+
+def iso_utc(t: datetime | None = None) -> str:
+    """ISO 8601 UTC with microseconds and a trailing Z (the format of every timestamp in a session)."""
+    return (t or utc_now()).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
+def software_versions() -> dict[str, str]:
+    """Versions recorded in session.json (read from package metadata: importing textual is not needed)."""
+    from trustgame import __version__
+
+    out = {"trustgame": __version__, "python": platform.python_version()}
+    for dist in ("numpy", "scipy", "textual"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def _cell(value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return int(value)
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):  # numpy scalar
+        value = value.item()
+        return int(value) if isinstance(value, bool) else value
+    return value
+
+
+def _csv_line(values: list[Any]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([_cell(v) for v in values])
+    return buf.getvalue()
+
+
+def check_row(row: dict[str, Any], columns: tuple[str, ...], file: str) -> None:
+    """Raise ``ValueError`` naming the missing and extra keys unless ``row`` has exactly ``columns``."""
+    if not isinstance(row, dict):
+        raise ValueError(f"{file}: a row must be a dict of column → value, got {type(row).__name__}")
+    keys = set(row)
+    missing = [c for c in columns if c not in keys]
+    extra = sorted(k for k in keys if k not in set(columns))
+    if missing or extra:
+        parts = []
+        if missing:
+            parts.append(f"missing {', '.join(missing)}")
+        if extra:
+            parts.append(f"unknown {', '.join(map(str, extra))}")
+        raise ValueError(f"{file} row does not match the schema: {'; '.join(parts)} "
+                         f"(columns are trustgame.study.schema)")
+
+
+class SessionRecorder:
+    """The files of one session. Create with :meth:`create`, reopen for resume with :meth:`open`."""
+
+    def __init__(self, path: Path, info: dict[str, Any]) -> None:
+        self.path = Path(path)
+        self.info: dict[str, Any] = info
+        self._closed = False
+        self._seq = 0
+        self._needs_newline = False
+        self._scan_events()
+
+    # -- construction -------------------------------------------------------------------------------
+    @classmethod
+    def create(cls, sessions_root: Path, run_mode: str, participant_id: str,
+               session_info: dict[str, Any]) -> "SessionRecorder":
+        """Create a new session folder with session.json, codebook.json, CSV headers and an empty log.
+
+        Raises ``ValueError`` for a bad run mode / participant ID / reserved session_info key, and
+        :class:`StorageError` (with nothing written) if ``sessions_root`` is not writable or has less than
+        50 MB free.
+        """
+        validate_run_mode(run_mode)
+        validate_participant_id(participant_id)
+        bad = [k for k in session_info if k in _MANAGED_KEYS or k == "status"]
+        if bad:
+            raise ValueError(f"session_info may not set {', '.join(bad)}: the recorder writes them")
+        sessions_root = Path(sessions_root)
+        check_writable(sessions_root)
+        mode_dir = sessions_root / run_mode
+        try:
+            mode_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StorageError(describe_os_error(exc, mode_dir, "create")) from exc
+        created = utc_now()
+        for _ in range(100):
+            session_id = f"{created:%Y%m%dT%H%M%SZ}_{participant_id}_{secrets.token_hex(3)}"
+            path = mode_dir / session_id
+            try:
+                path.mkdir()  # exclusive: two recorders never share a folder
+                break
+            except FileExistsError:
+                continue
+            except OSError as exc:
+                raise StorageError(describe_os_error(exc, path, "create")) from exc
+        else:  # pragma: no cover - 100 collisions of a 24-bit tag within one second
+            raise StorageError(f"could not create a unique session folder under {mode_dir}")
+        fsync_dir(mode_dir)
+        stamp = iso_utc(created)
+        info = {
+            "schema_version": schema.SCHEMA_VERSION,
+            "session_id": session_id,
+            "participant_id": participant_id,
+            "run_mode": run_mode,
+            "status": "in_progress",
+            "created_utc": stamp,
+            "updated_utc": stamp,
+            "versions": software_versions(),
+            **json.loads(dumps(session_info)),
+        }
+        write_json_atomic(path / CODEBOOK_FILE, schema.codebook())
+        for name, columns in schema.CSV_FILES.items():
+            append_text(path / name, _csv_line(list(columns)))
+        append_text(path / EVENTS_FILE, "")
+        write_json_atomic(path / SESSION_FILE, info)  # last: a folder with session.json is complete
+        return cls(path, info)
+
+    @classmethod
+    def open(cls, session_dir: Path) -> "SessionRecorder":
+        """Reopen an existing session (resume). Event numbering continues after the last intact event."""
+        session_dir = Path(session_dir)
+        info = read_session_info(session_dir)
+        missing = [n for n in (*schema.CSV_FILES, EVENTS_FILE) if not (session_dir / n).is_file()]
+        if missing:
+            raise ValueError(f"{session_dir} is not a complete session folder: missing {', '.join(missing)}")
+        return cls(session_dir, info)
+
+    # -- properties ---------------------------------------------------------------------------------
+    @property
+    def session_id(self) -> str:
+        return str(self.info["session_id"])
+
+    @property
+    def participant_id(self) -> str:
+        return str(self.info["participant_id"])
+
+    @property
+    def run_mode(self) -> str:
+        return str(self.info["run_mode"])
+
+    @property
+    def next_seq(self) -> int:
+        return self._seq
+
+    # -- events -------------------------------------------------------------------------------------
+    def _scan_events(self) -> None:
+        path = self.path / EVENTS_FILE
+        try:
+            raw = path.read_bytes()
+        except FileNotFoundError:
+            raw = b""
+        self._needs_newline = bool(raw) and not raw.endswith(b"\n")
+        events = _parse_events(raw)
+        self._seq = (max(e["seq"] for e in events) + 1) if events else 0
+
+    def append_event(self, kind: str, **data: Any) -> dict[str, Any]:
+        """Append one event line (``kind``, ``seq``, ``utc``, ``mono`` + data), fsynced. Returns it."""
+        self._check_open()
+        if not isinstance(kind, str) or not kind.isidentifier():
+            raise ValueError(f"event kind must be an identifier such as 'trust_rating', got {kind!r}")
+        clash = [k for k in data if k in _EVENT_RESERVED]
+        if clash:
+            raise ValueError(f"event data may not use the reserved keys {', '.join(clash)}")
+        event = {"kind": kind, "seq": self._seq, "utc": iso_utc(), "mono": time.monotonic(), **data}
+        line = dumps(event) + "\n"
+        if self._needs_newline:  # a torn line from a killed writer: start on a fresh line
+            line = "\n" + line
+        append_text(self.path / EVENTS_FILE, line)
+        self._needs_newline = False
+        self._seq += 1
+        return event
+
+    def read_events(self) -> list[dict[str, Any]]:
+        """All intact events in order; a torn line (process killed mid-write) is ignored."""
+        return read_events(self.path)
+
+    # -- tables -------------------------------------------------------------------------------------
+    def _append_rows(self, file: str, columns: tuple[str, ...], rows: list[dict[str, Any]]) -> None:
+        self._check_open()
+        for row in rows:
+            check_row(row, columns, file)
+        text = "".join(_csv_line([row[c] for c in columns]) for row in rows)
+        append_text(self.path / file, text)
+
+    def append_trial(self, row: dict[str, Any]) -> None:
+        """Append one trials.csv row (keys must equal ``schema.TRIAL_COLUMNS``), fsynced."""
+        self._append_rows(TRIALS_FILE, schema.TRIAL_COLUMNS, [row])
+
+    def append_mission(self, row: dict[str, Any]) -> None:
+        """Append one missions.csv row (keys must equal ``schema.MISSION_COLUMNS``), fsynced."""
+        self._append_rows(MISSIONS_FILE, schema.MISSION_COLUMNS, [row])
+
+    def append_questionnaire(self, rows: list[dict[str, Any]]) -> None:
+        """Append one instrument's rows (one per item) in a single fsynced write; all or none are valid."""
+        self._append_rows(QUESTIONNAIRES_FILE, schema.QUESTIONNAIRE_COLUMNS, list(rows))
+
+    # -- session.json -------------------------------------------------------------------------------
+    def update_session(self, **changes: Any) -> dict[str, Any]:
+        """Merge ``changes`` into session.json and replace it atomically. Returns the new info."""
+        self._check_open()
+        bad = [k for k in changes if k in _MANAGED_KEYS]
+        if bad:
+            raise ValueError(f"session.json keys {', '.join(bad)} are written by the recorder only")
+        if "status" in changes and changes["status"] not in schema.STATUSES:
+            raise ValueError(f"status {changes['status']!r} is not allowed: use one of {', '.join(schema.STATUSES)}")
+        info = {**self.info, **json.loads(dumps(changes)), "updated_utc": iso_utc()}
+        write_json_atomic(self.path / SESSION_FILE, info)
+        self.info = info
+        return info
+
+    # -- lifetime -----------------------------------------------------------------------------------
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ValueError(f"the recorder of {self.path} is closed")
+
+    def close(self) -> None:
+        """Mark closed (every write is already durable; there is nothing to flush)."""
+        self._closed = True
+
+    def __enter__(self) -> "SessionRecorder":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"SessionRecorder({str(self.path)!r}, status={self.info.get('status')!r})"
+
+
+# -- reading sessions (resume, counterbalancing, `trustgame sessions`) ---------------------------------
+
+def _parse_events(raw: bytes) -> list[dict[str, Any]]:
+    events = []
+    for line in raw.split(b"\n"):
+        if not line.strip():
+            continue
+        try:
+            event = json.loads(line)
+        except ValueError:  # torn by a kill mid-write: never acknowledged, so never relied upon
+            continue
+        if isinstance(event, dict) and isinstance(event.get("seq"), int):
+            events.append(event)
+    return events
+
+
+def read_events(session_dir: Path) -> list[dict[str, Any]]:
+    """Intact events of a session folder, in file order (torn lines ignored)."""
+    try:
+        raw = (Path(session_dir) / EVENTS_FILE).read_bytes()
+    except FileNotFoundError:
+        return []
+    return _parse_events(raw)
+
+
+def read_session_info(session_dir: Path) -> dict[str, Any]:
+    path = Path(session_dir) / SESSION_FILE
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{session_dir} is not a session folder (no {SESSION_FILE})") from None
+    except ValueError as exc:
+        raise ValueError(f"{path} is not valid JSON: {exc}") from None
+    if not isinstance(info, dict) or "session_id" not in info:
+        raise ValueError(f"{path} is not a trustgame session file")
+    return info
+
+
+def count_rows(csv_path: Path) -> int:
+    """Data rows of a session CSV (header excluded; 0 if missing)."""
+    try:
+        with open(csv_path, newline="", encoding="utf-8") as fh:
+            return max(sum(1 for _ in csv.reader(fh)) - 1, 0)
+    except FileNotFoundError:
+        return 0
+
+
+@dataclass(frozen=True)
+class SessionSummary:
+    """What `trustgame sessions` and counterbalancing need to know about one session folder."""
+
+    path: Path
+    info: dict[str, Any]
+    trials: int
+    missions: int
+
+    @property
+    def status(self) -> str:
+        return str(self.info.get("status", "?"))
+
+    @property
+    def study_name(self) -> str | None:
+        cfg = self.info.get("config") or {}
+        return self.info.get("study_name", (cfg.get("study") or {}).get("name"))
+
+    @property
+    def study_version(self) -> str | None:
+        cfg = self.info.get("config") or {}
+        v = self.info.get("study_version", (cfg.get("study") or {}).get("version"))
+        return None if v is None else str(v)
+
+    def planned(self) -> tuple[int | None, int | None]:
+        """(missions, sites per mission) planned by the session's study, when recorded."""
+        cfg = self.info.get("config") or {}
+        missions = (cfg.get("study") or {}).get("missions")
+        sites = (cfg.get("model") or {}).get("n_sites")
+        return missions, sites
+
+
+def iter_sessions(sessions_root: Path, run_modes: tuple[str, ...] = schema.RUN_MODES) -> list[SessionSummary]:
+    """Every readable session folder under ``sessions_root/<mode>/``, oldest first."""
+    out = []
+    for mode in run_modes:
+        mode_dir = Path(sessions_root) / mode
+        if not mode_dir.is_dir():
+            continue
+        for d in sorted(p for p in mode_dir.iterdir() if p.is_dir() and not p.name.startswith(".")):
+            try:
+                info = read_session_info(d)
+            except (ValueError, OSError):
+                continue
+            out.append(SessionSummary(d, info, count_rows(d / TRIALS_FILE), count_rows(d / MISSIONS_FILE)))
+    out.sort(key=lambda s: (str(s.info.get("created_utc", "")), s.path.name))
+    return out
+
+
+def find_in_progress(sessions_root: Path, run_mode: str, participant_id: str) -> Path | None:
+    """The newest in-progress session folder of this participant and run mode, or None."""
+    validate_run_mode(run_mode)
+    validate_participant_id(participant_id)
+    found = [s for s in iter_sessions(sessions_root, (run_mode,))
+             if s.info.get("participant_id") == participant_id and s.status == "in_progress"]
+    return found[-1].path if found else None
+
+
+SessionRecorder.find_in_progress = staticmethod(find_in_progress)  # type: ignore[attr-defined]

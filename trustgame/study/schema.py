@@ -1,0 +1,176 @@
+"""The session data contract: every column, session.json key and event type, with its meaning.
+
+This module is the one home of column names (``design/architecture.md`` §3). The recorder validates
+rows against these tuples, the analysis reads them, and ``codebook()`` is written into every session
+folder as ``codebook.json`` so a data file never travels without its meaning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SCHEMA_VERSION = 1
+"""Bumped whenever a column is added, removed or changes meaning."""
+
+RUN_MODES: tuple[str, ...] = ("real", "pilot", "sim")
+"""Run modes; each has its own folder under ``sessions/`` and they never mix."""
+
+STATUSES: tuple[str, ...] = ("in_progress", "completed", "aborted", "withdrawn")
+"""Values of ``session.json["status"]``."""
+
+
+@dataclass(frozen=True)
+class Column:
+    """One documented field: what it means, its unit, and its range or values."""
+
+    name: str
+    meaning: str
+    unit: str = ""
+    values: str = ""
+
+    def describe(self) -> dict[str, str]:
+        return {"meaning": self.meaning, "unit": self.unit, "values": self.values}
+
+
+_STRATEGY_VALUES = "non_learner | non_adaptive_learner | adaptive_learner"
+_CHOICE = "1 = use the armored robot, 0 = go without it"
+
+_ID_COLUMNS = (
+    Column("participant_id", "Participant identifier typed by the researcher", "", "[A-Za-z0-9_-]{1,32}"),
+    Column("session_id", "Session folder name: <UTC time>_<participant>_<tag>", "", "text"),
+    Column("run_mode", "Run mode of the session; analyse 'real' unless told otherwise", "", "real | pilot | sim"),
+    Column("mission", "Position of the mission in the session (practice is never written)", "", "1..missions"),
+    Column("strategy", "The agent strategy of this mission", "", _STRATEGY_VALUES),
+)
+
+_TRIAL = _ID_COLUMNS + (
+    Column("site", "Site number within the mission", "", "1..n_sites"),
+    Column("threat_prior", "The robot's prior threat level d̄ for the site (spec §1)", "probability", "0..1"),
+    Column("drone_threat", "Threat probability reported by the drone and shown to the participant", "probability", "0..1"),
+    Column("threat_present", "Whether a threat was really present at the site", "", "1 = yes, 0 = no"),
+    Column("recommendation", "The agent's recommendation", "", _CHOICE),
+    Column("action", "The participant's choice", "", _CHOICE),
+    Column("agreed", "Whether the choice followed the recommendation", "", "1 = yes, 0 = no"),
+    Column("health_before", "Health before the site", "health points", "0..health_start"),
+    Column("health_after", "Health after the site", "health points", "0..health_start"),
+    Column("time_before", "Mission time spent before the site", "model time units", "≥ 0"),
+    Column("time_after", "Mission time spent after the site", "model time units", "≥ 0"),
+    Column("trust_before", "Trust rating before the site (the initial rating for site 1)", "slider points", "0..100, step rating_step"),
+    Column("trust_after", "Trust rating given after the site's outcome", "slider points", "0..100, step rating_step"),
+    Column("decision_rt_s", "Time from the site screen appearing to the choice key", "seconds", "≥ 0"),
+    Column("rating_rt_s", "Time from the trust slider appearing to Done", "seconds", "≥ 0"),
+    Column("agent_wh_mean", "Agent's estimate ŵ_h of the participant's health weight when recommending", "weight", "0..1"),
+    Column("agent_trust_estimate", "Agent's trust estimate t̂ when recommending (spec §3)", "probability", "0..1"),
+    Column("agent_p_follow", "Agent's predicted probability that the participant follows", "probability", "0..1"),
+    Column("agent_q_no_robot", "Agent's value of recommending 'no robot'", "reward units", "real"),
+    Column("agent_q_robot", "Agent's value of recommending 'use the robot'", "reward units", "real"),
+    Column("agent_alpha0", "Agent's fitted trust parameter α₀", "", "trust_bounds.alpha_beta"),
+    Column("agent_beta0", "Agent's fitted trust parameter β₀", "", "trust_bounds.alpha_beta"),
+    Column("agent_ws", "Agent's fitted success gain w_s", "", "trust_bounds.gains"),
+    Column("agent_wf", "Agent's fitted failure gain w_f", "", "trust_bounds.gains"),
+    Column("agent_performance", "Whether the recommendation counted as a success for the participant's weights (p_j)", "", "1 = success, 0 = failure"),
+    Column("timestamp_utc", "When the row was completed (after the trust rating)", "ISO 8601 UTC", "text"),
+)
+
+_MISSION = _ID_COLUMNS + (
+    Column("order_index", "Index of the counterbalanced strategy order of the session", "", "0..number of orders − 1"),
+    Column("preference_health", "Pre-mission preference slider: weight on health", "percent", "0..100 (0 = only time, 100 = only health)"),
+    Column("initial_trust", "Trust rating before the first site", "slider points", "0..100"),
+    Column("end_trust", "Trust rating after the last site", "slider points", "0..100"),
+    Column("mean_trust", "Mean of the ratings after sites 1..n_sites", "slider points", "0..100"),
+    Column("agreements", "Number of sites where the choice followed the recommendation", "sites", "0..n_sites"),
+    Column("final_health", "Health at the end of the mission", "health points", "0..health_start"),
+    Column("time_spent", "Mission time spent at the end of the mission", "model time units", "≥ 0"),
+    Column("final_wh_mean", "Agent's final estimate ŵ_h of the participant's health weight", "weight", "0..1"),
+    Column("started_utc", "When the mission's first step was shown", "ISO 8601 UTC", "text"),
+    Column("finished_utc", "When the last trust rating of the mission was given", "ISO 8601 UTC", "text"),
+)
+
+_QUESTIONNAIRE = _ID_COLUMNS + (
+    Column("instrument", "Questionnaire id (assets/questionnaires/<id>.toml)", "", "e.g. muir_trust | reliance_intentions"),
+    Column("item_id", "Item id within the instrument", "", "text"),
+    Column("response", "The answer", "slider points or Likert points", "slider 0..100; Likert 1..points"),
+    Column("rt_s", "Time from the questionnaire appearing to this item's last change", "seconds", "≥ 0"),
+)
+
+TRIAL_COLUMNS: tuple[str, ...] = tuple(c.name for c in _TRIAL)
+MISSION_COLUMNS: tuple[str, ...] = tuple(c.name for c in _MISSION)
+QUESTIONNAIRE_COLUMNS: tuple[str, ...] = tuple(c.name for c in _QUESTIONNAIRE)
+
+CSV_FILES: dict[str, tuple[str, ...]] = {
+    "trials.csv": TRIAL_COLUMNS,
+    "missions.csv": MISSION_COLUMNS,
+    "questionnaires.csv": QUESTIONNAIRE_COLUMNS,
+}
+
+SESSION_KEYS: dict[str, str] = {
+    "schema_version": "Version of this data contract (trustgame.study.schema.SCHEMA_VERSION)",
+    "session_id": "Folder name of the session: <UTC time YYYYmmddTHHMMSSZ>_<participant>_<random tag>",
+    "participant_id": "Participant identifier",
+    "run_mode": "real | pilot | sim",
+    "status": "in_progress | completed | aborted | withdrawn",
+    "created_utc": "When the session folder was created (ISO 8601 UTC)",
+    "updated_utc": "When session.json was last rewritten (ISO 8601 UTC)",
+    "versions": "Versions of trustgame, python, numpy, scipy and textual that recorded the session",
+    "config": "The resolved study configuration (StudyConfig.to_dict(); config['model'] = ModelConfig fields)",
+    "study_name": "Study name ([study] name)",
+    "study_version": "Study version ([study] version); counterbalancing counts only sessions of the same name and version",
+    "study_hash": "sha256 of the canonical resolved study configuration",
+    "seed": "Study seed; every mission's threats and drone readings derive from it and the mission position",
+    "design": "Counterbalancing design: williams | latin",
+    "order_index": "Index of the strategy order in the design's list of orders",
+    "strategy_order": "The strategies of missions 1..n in order",
+}
+
+EVENT_TYPES: dict[str, str] = {
+    "consent": "Consent given (or declined, then followed by 'withdraw')",
+    "instructions": "Instruction pages read",
+    "preference": "Pre-mission preference slider answered (value = weight on health, percent)",
+    "initial_trust": "Trust rating before the first site of a mission",
+    "site_shown": "A site's recommendation screen was shown (practice sites carry practice=true)",
+    "choice": "The participant chose to use the robot (1) or not (0)",
+    "outcome": "The search finished and its result was shown",
+    "trust_rating": "Trust rating after a site",
+    "questionnaire": "A post-mission questionnaire was completed",
+    "break": "Break between missions shown / ended",
+    "withdraw": "The participant withdrew; the session ends early",
+    "end": "The session ended",
+    "resume": "The session was resumed from its event log after an interruption",
+    "belief": "The agent's internal state after an update (pilot panel and replay)",
+}
+"""Documented kinds of ``events.jsonl`` lines. Every line also has ``seq`` (0, 1, 2 … per session),
+``utc`` (ISO 8601 wall clock) and ``mono`` (monotonic clock seconds of the recording process)."""
+
+EVENT_FIELDS: dict[str, str] = {
+    "kind": "Event type (see event_types)",
+    "seq": "Position in the session's log: 0, 1, 2 …, continuing across resumes",
+    "utc": "Wall-clock time of the event (ISO 8601 UTC, microseconds)",
+    "mono": "time.monotonic() of the recording process, seconds; differences within one process are RTs",
+}
+
+
+def codebook() -> dict:
+    """The codebook written as ``codebook.json``: every column, session.json key and event type."""
+
+    def table(cols: tuple[Column, ...]) -> dict[str, dict[str, str]]:
+        return {c.name: c.describe() for c in cols}
+
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "conventions": {
+            "missing": "empty cell",
+            "booleans": "1 / 0",
+            "choices": _CHOICE,
+            "times": "ISO 8601 UTC with a trailing Z",
+        },
+        "files": {
+            "trials.csv": {"description": "One row per real (non-practice) site, appended and fsynced "
+                                          "before the next screen", "columns": table(_TRIAL)},
+            "missions.csv": {"description": "One row per completed mission", "columns": table(_MISSION)},
+            "questionnaires.csv": {"description": "One row per questionnaire item answered (long format)",
+                                   "columns": table(_QUESTIONNAIRE)},
+            "session.json": {"description": "Session metadata, rewritten atomically", "keys": dict(SESSION_KEYS)},
+            "events.jsonl": {"description": "Append-only log of every step and answer (drives resume and replay)",
+                             "fields": dict(EVENT_FIELDS), "event_types": dict(EVENT_TYPES)},
+        },
+    }

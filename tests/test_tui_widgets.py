@@ -1,0 +1,174 @@
+"""TrustSlider, RatingScale and LikertScale driven by keyboard and mouse, plus the pure text helpers."""
+
+from __future__ import annotations
+
+import pytest
+from textual.app import App, ComposeResult
+from textual.widgets import RadioSet
+
+from trustgame.study.steps import MissionHeader, Outcome, TrustRating
+from trustgame.tui.formatting import block_bars, clock, last_interaction_line, outcome_sentence, recommendation_sentence
+from trustgame.tui.screens.entry import participant_id_problem
+from trustgame.tui.screens.questionnaire import unanswered_message
+from trustgame.tui.widgets import LikertScale, RatingScale, TrustSlider
+from trustgame.tui.widgets.researcher_panel import panel_text
+
+
+class SliderApp(App[None]):
+    CSS = "TrustSlider { width: 51; margin: 2 3; }"  # 51 cells: one per value of 0..100 step 2
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__()
+        self.kwargs = kwargs
+        self.changes: list[int | None] = []
+
+    def compose(self) -> ComposeResult:
+        yield TrustSlider(**self.kwargs)
+
+    def on_trust_slider_changed(self, event: TrustSlider.Changed) -> None:
+        self.changes.append(event.value)
+
+
+async def test_slider_starts_unanswered_and_keys_move_by_step() -> None:
+    app = SliderApp()
+    async with app.run_test(size=(100, 30)) as pilot:
+        slider = app.query_one(TrustSlider)
+        slider.focus()
+        await pilot.pause()
+        assert slider.value is None and "●" not in str(slider.render())
+        await pilot.press("right")
+        assert slider.value == 50  # the first key puts the knob at the midpoint, not at an end
+        await pilot.press("right", "right")
+        assert slider.value == 54
+        await pilot.press("left")
+        assert slider.value == 52
+        await pilot.press("pageup")
+        assert slider.value == 62
+        await pilot.press("pagedown", "pagedown")
+        assert slider.value == 42
+        await pilot.press("end")
+        assert slider.value == 100
+        await pilot.press("right", "pageup")
+        assert slider.value == 100  # bounded
+        await pilot.press("home", "left", "pagedown")
+        assert slider.value == 0
+        assert app.changes[:3] == [50, 52, 54]
+
+
+async def test_slider_snaps_and_clamps_assignments() -> None:
+    app = SliderApp(value=None, step=2)
+    async with app.run_test(size=(100, 30)):
+        slider = app.query_one(TrustSlider)
+        slider.value = 37
+        assert slider.value in (36, 38) and slider.value % 2 == 0
+        slider.value = 150
+        assert slider.value == 100
+        slider.value = -5
+        assert slider.value == 0
+    with pytest.raises(ValueError):
+        TrustSlider(step=3)  # 0..100 is not a whole number of steps of 3
+
+
+async def test_slider_construction_posts_no_change() -> None:
+    app = SliderApp(value=40)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        assert app.query_one(TrustSlider).value == 40
+        assert app.changes == []
+
+
+async def test_slider_click_maps_columns_linearly() -> None:
+    app = SliderApp()
+    async with app.run_test(size=(100, 30)) as pilot:
+        slider = app.query_one(TrustSlider)
+        width = slider.content_size.width
+        assert width == 51
+        dx = slider.content_region.x - slider.region.x
+        for cell, expected in [(0, 0), (width - 1, 100), (25, 50), (10, 20), (40, 80)]:
+            await pilot.click(TrustSlider, offset=(dx + cell, 0))
+            assert slider.value == expected, (cell, slider.value)
+        assert slider.knob_cell() == 40
+        assert str(slider.render())[40] == "●"
+
+
+async def test_slider_drag_follows_the_mouse_and_clamps_outside() -> None:
+    app = SliderApp()
+    async with app.run_test(size=(100, 30)) as pilot:
+        slider = app.query_one(TrustSlider)
+        dx = slider.content_region.x - slider.region.x
+        await pilot.mouse_down(TrustSlider, offset=(dx + 5, 0))
+        assert slider.value == 10
+        await pilot.hover(TrustSlider, offset=(dx + 30, 0))
+        assert slider.value == 60
+        await pilot.hover(TrustSlider, offset=(dx + 49, 0))  # still captured near the end
+        assert slider.value == 98
+        await pilot.mouse_up(TrustSlider, offset=(dx + 49, 0))
+        await pilot.hover(TrustSlider, offset=(dx + 3, 0))  # released: moving no longer changes it
+        assert slider.value == 98
+
+
+class ScalesApp(App[None]):
+    def compose(self) -> ComposeResult:
+        yield RatingScale("I don't trust it at all", "I trust it completely", step=2, slider_id="r")
+        yield LikertScale("Strongly disagree", "Strongly agree", points=7, set_id="lk")
+
+
+async def test_rating_scale_shows_anchors_and_value() -> None:
+    app = ScalesApp()
+    async with app.run_test(size=(100, 30)) as pilot:
+        scale = app.query_one(RatingScale)
+        labels = [str(label.content) for label in scale.query("Label")]
+        assert labels[:2] == ["I don't trust it at all", "I trust it completely"]
+        assert labels[2].startswith("Move the slider to answer")
+        scale.slider.focus()
+        await pilot.press("end")
+        assert scale.value == 100
+        assert str(scale.query_one(".rating-value").content) == "100"
+
+
+async def test_likert_unanswered_until_chosen_by_keys_or_click() -> None:
+    app = ScalesApp()
+    async with app.run_test(size=(100, 30)) as pilot:
+        likert = app.query_one(LikertScale)
+        assert likert.value is None
+        likert.radio_set.focus()
+        await pilot.press("right", "right", "right", "space")
+        assert likert.value == 4
+        buttons = list(likert.radio_set.query("RadioButton"))
+        assert len(buttons) == 7 and str(buttons[6].label) == "7"
+        await pilot.click(buttons[6])
+        assert likert.value == 7
+        assert isinstance(likert.radio_set, RadioSet)
+
+
+def test_participant_wording() -> None:
+    h = MissionHeader(1, 3)
+    base = dict(header=h, site=3, n_sites=40, recommendation=1, health_max=100, time_units_spent=1,
+                search_s=21.1, wait_s=0)
+    assert outcome_sentence(Outcome(action=1, threat_present=False, health_lost=0, health=100, **base)) == "No threat was found."
+    assert outcome_sentence(Outcome(action=1, threat_present=True, health_lost=0, health=100, **base)) == (
+        "A threat was present — you were protected by the armored robot.")
+    assert outcome_sentence(Outcome(action=0, threat_present=True, health_lost=10, health=90, **base)) == (
+        "A threat was present — you lost 10 health.")
+    assert recommendation_sentence(1) == "The intelligent agent recommends: USE the armored robot"
+    assert recommendation_sentence(0) == "The intelligent agent recommends: NOT USE the armored robot"
+    rating = TrustRating(h, 3, 40, "p", "l", "r", 2, 0.786, 1, 0, True, 6.7)
+    assert last_interaction_line(rating) == (
+        "Last site: threat 78.6 % · agent recommended USE · you chose NOT USE · threat present · 6.7 s")
+    assert clock(402.9) == "06:42" and clock(-3) == "00:00"
+
+
+def test_helpers_for_panel_entry_and_questionnaire() -> None:
+    assert block_bars([0, 0.001, 0.5, 1.0]) == " ▁▄█"  # a tiny non-zero mass stays visible
+    assert participant_id_problem("P_01-a") is None
+    assert "not allowed" in participant_id_problem("P 01")
+    assert "33 characters" in participant_id_problem("x" * 33)
+    assert participant_id_problem("") == "Please enter your participant ID."
+    assert unanswered_message([3]) == "Please answer item 3 to continue."
+    assert unanswered_message([2, 5, 7]) == "Please answer items 2, 5 and 7 to continue."
+    text = panel_text({"wh_mean": 0.71, "posterior": [0.0, 1.0], "grid": [0.0, 1.0], "trust_estimate": 0.58,
+                       "last_rating": 0.62, "alpha0": 41, "beta0": 30, "ws": 18, "wf": 26, "p_follow": 0.79,
+                       "q_robot": -3.1, "q_no_robot": -4.6, "reason": "higher Q"}, "adaptive_learner", 1).plain
+    for part in ["agent: adaptive_learner", "ŵ_h = 0.71", "estimate 0.58", "last rating 0.62",
+                 "α₀ 41.0", "P(follow) 0.79", "Q(use) -3.10", "Q(no) -4.60", "→ USE", "why: higher Q"]:
+        assert part in text, part

@@ -1,0 +1,250 @@
+"""``TrustGameApp``: renders the Protocol's steps and sends the participant's answers back.
+
+The App is the only place that holds the Protocol. Screens post :class:`Answered`; the App checks the
+answer belongs to the current step (dropping duplicates), calls ``protocol.answer`` and switches to the
+screen of the next step. Participant safety lives here too: no command palette, Ctrl+C/Ctrl+Q open a
+withdraw dialog instead of quitting, SIGHUP/SIGTERM suspend the (already durable) session and exit
+cleanly, and the agent's internals are only ever shown in pilot mode.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import signal
+import threading
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from textual.app import App
+from textual.binding import Binding
+from textual.screen import ModalScreen
+
+from trustgame.study import steps
+from trustgame.tui.messages import Answered, WithdrawRequested
+from trustgame.tui.screens import EntryScreen, StepScreen, TooSmallScreen, WithdrawDialog, screen_for
+from trustgame.tui.screens.dialogs import too_small
+from trustgame.tui.widgets.researcher_panel import ResearcherPanel
+
+if TYPE_CHECKING:
+    from trustgame.study.protocol import Protocol
+
+HANDLED_SIGNALS = tuple(getattr(signal, name) for name in ("SIGHUP", "SIGTERM") if hasattr(signal, name))
+
+
+class TrustGameApp(App[None]):
+    CSS_PATH = Path(__file__).parent / "app.tcss"  # absolute: subclasses elsewhere (previews, tests) share it
+    TITLE = "Search study"
+    ENABLE_COMMAND_PALETTE = False
+    BINDINGS = [
+        Binding("ctrl+q", "request_withdraw", "Stop", priority=True, show=False),
+        Binding("ctrl+c", "request_withdraw", "Stop", priority=True, show=False),
+        Binding("r", "toggle_panel", "Researcher panel"),
+    ]
+
+    def __init__(self, protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
+                 run_mode: str = "real", pilot: bool = False, locked: bool = False) -> None:
+        super().__init__()
+        self.protocol = protocol
+        self.study = study if study is not None or protocol is None else protocol.study
+        self.sessions_root = sessions_root
+        self.run_mode = protocol.run_mode if protocol is not None else run_mode
+        self.pilot = bool(pilot or self.run_mode == "pilot")
+        if self.pilot and self.run_mode == "real":
+            raise ValueError("pilot mode shows the agent's internals: it cannot run a real session (use run mode 'pilot')")
+        self.locked = locked
+        self.panel_visible = True
+        self.live_clock = True  # tests turn the site screen's ticking clock off for stable snapshots
+        self.suspended = False
+        self.last_belief: dict[str, Any] = {}
+        self.last_strategy = ""
+        self.last_recommendation: int | None = None
+        self.trust_estimates: list[float] = []
+        self.trust_ratings: list[float] = []
+        self._signals_installed: list[int] = []
+        self._withdraw_open = False
+
+    # -- start-up ----------------------------------------------------------------------------------
+    def on_mount(self) -> None:
+        self._install_signal_handlers()
+        self.show_first_screen()
+        self.check_terminal_size()
+
+    def show_first_screen(self) -> None:
+        if self.protocol is None:
+            self.push_screen(EntryScreen())
+        else:
+            self.show_step(self.protocol.step)
+
+    def start_session(self, participant_id: str) -> None:
+        """Called by the entry screen with a valid ID: start (or resume) that participant's session."""
+        from trustgame.study.protocol import Protocol
+
+        if self.study is None or self.sessions_root is None:
+            raise RuntimeError("TrustGameApp needs study= and sessions_root= to start a session itself")
+        try:
+            self.protocol = Protocol.start(self.study, self.sessions_root, participant_id, self.run_mode)
+        except ValueError as exc:
+            if isinstance(self.screen, EntryScreen):
+                self.screen.show_error(str(exc))
+            return
+        self.show_step(self.protocol.step)
+
+    @property
+    def pilot_banner(self) -> str:
+        where = "sessions/pilot"
+        if self.protocol is not None:
+            d = Path(self.protocol.session_dir)
+            where = f"{d.parent.parent.name}/{d.parent.name}"
+        return f"PILOT — data goes to {where}"
+
+    # -- steps → screens ---------------------------------------------------------------------------
+    def show_step(self, step: steps.Step) -> None:
+        """Replace the current step screen (and any dialog over it) with the screen for ``step``."""
+        if isinstance(step, steps.Site):
+            self._remember_agent_state(step)
+        screen = screen_for(step)
+        while isinstance(self.screen, ModalScreen):
+            self.pop_screen()
+        self._withdraw_open = False
+        if isinstance(self.screen, (StepScreen, EntryScreen)):
+            self.switch_screen(screen)
+        else:
+            self.push_screen(screen)
+        self.check_terminal_size()
+
+    def on_answered(self, message: Answered) -> None:
+        self.record_answer(message)
+
+    def record_answer(self, message: Answered) -> None:
+        """Hand the answer to the Protocol and show the next step (duplicates are dropped)."""
+        protocol = self.protocol
+        if protocol is None or message.step is not protocol.step:
+            return  # a duplicate or late answer to a step that is already done
+        try:
+            step = protocol.answer(message.value)
+        except ValueError as exc:
+            if isinstance(self.screen, StepScreen) and self.screen.step is message.step:
+                self.screen.answer_rejected(str(exc))
+            return
+        if self.pilot and isinstance(message.step, steps.TrustRating) and not message.step.header.practice:
+            self.trust_ratings.append(float(message.value) / 100.0)
+        self.show_step(step)
+
+    # -- withdraw ----------------------------------------------------------------------------------
+    def action_request_withdraw(self) -> None:
+        if self.protocol is None:
+            self.exit(return_code=1)  # nothing started yet: nothing to withdraw from
+            return
+        if isinstance(self.protocol.step, steps.End):
+            if not self.locked:
+                self.exit(return_code=0)
+            return
+        if self._withdraw_open:
+            return
+        self._withdraw_open = True
+        self.push_screen(WithdrawDialog(), self._withdraw_answered)
+
+    def on_withdraw_requested(self, message: WithdrawRequested) -> None:
+        self.action_request_withdraw()
+
+    def _withdraw_answered(self, confirmed: bool | None) -> None:
+        self._withdraw_open = False
+        if confirmed and self.protocol is not None and not isinstance(self.protocol.step, steps.End):
+            self.show_step(self.protocol.withdraw())
+
+    # -- signals and closing -----------------------------------------------------------------------
+    def _install_signal_handlers(self) -> None:
+        if self.is_headless or threading.current_thread() is not threading.main_thread():
+            return
+        loop = asyncio.get_running_loop()
+        for sig in HANDLED_SIGNALS:
+            try:
+                loop.add_signal_handler(sig, self.handle_signal, sig)
+            except (NotImplementedError, RuntimeError, ValueError):
+                continue
+            self._signals_installed.append(sig)
+
+    def handle_signal(self, sig: int) -> None:
+        """SIGHUP (connection lost) or SIGTERM: mark the session suspended and exit cleanly."""
+        self.suspend_session(f"signal {signal.Signals(sig).name}")
+        self.exit(return_code=128 + int(sig))
+
+    def suspend_session(self, reason: str) -> None:
+        protocol = self.protocol
+        if self.suspended or protocol is None or isinstance(protocol.step, steps.End):
+            return
+        self.suspended = True
+        protocol.suspend(reason)
+
+    def on_unmount(self) -> None:
+        self.suspend_session("app closed")
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            return
+        for sig in self._signals_installed:
+            loop.remove_signal_handler(sig)
+        self._signals_installed.clear()
+
+    # -- terminal size -----------------------------------------------------------------------------
+    def check_terminal_size(self) -> None:
+        """Cover the UI with :class:`TooSmallScreen` below 80×24 and remove it once large enough."""
+        small = too_small(*self.size)
+        showing = any(isinstance(s, TooSmallScreen) for s in self.screen_stack)
+        if small and not showing:
+            self.push_screen(TooSmallScreen())
+        elif not small and showing and isinstance(self.screen, TooSmallScreen):
+            self.pop_screen()
+
+    # -- pilot mode --------------------------------------------------------------------------------
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "toggle_panel":
+            return self.pilot
+        return True
+
+    def action_toggle_panel(self) -> None:
+        if not self.pilot:
+            return
+        self.panel_visible = not self.panel_visible
+        for screen in self.screen_stack:
+            for panel in screen.query(ResearcherPanel):
+                panel.display = self.panel_visible
+
+    def _remember_agent_state(self, site: steps.Site) -> None:
+        if not self.pilot:
+            return  # participant mode never even keeps the agent's internals around
+        self.last_belief = dict(site.belief)
+        self.last_strategy = site.strategy
+        self.last_recommendation = site.recommendation
+        if site.header.practice:
+            return
+        estimate = site.belief.get("trust_estimate")
+        if isinstance(estimate, (int, float)):
+            self.trust_estimates.append(float(estimate))
+
+    def refresh_researcher_panel(self, screen: StepScreen) -> None:
+        for panel in screen.query(ResearcherPanel):
+            panel.show(self.last_belief, self.last_strategy, self.last_recommendation,
+                       self.trust_estimates, self.trust_ratings)
+
+
+def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
+             participant_id: str | None = None, run_mode: str = "real", pilot: bool = False,
+             locked: bool = False, order: int | None = None) -> TrustGameApp:
+    """Build the App the way the CLI and the tests do.
+
+    With ``participant_id`` (and no protocol) the session is started or resumed here, so a bad ID or a
+    broken study fails before the terminal switches into full-screen mode.
+    """
+    if protocol is None and participant_id is not None:
+        from trustgame.study.protocol import Protocol
+        from trustgame.tui.screens.entry import participant_id_problem
+
+        problem = participant_id_problem(participant_id)
+        if problem:
+            raise ValueError(problem)
+        if study is None or sessions_root is None:
+            raise ValueError("make_app needs study= and sessions_root= with a participant_id")
+        protocol = Protocol.start(study, sessions_root, participant_id, run_mode, order=order)
+    return TrustGameApp(protocol, study=study, sessions_root=sessions_root, run_mode=run_mode,
+                        pilot=pilot, locked=locked)

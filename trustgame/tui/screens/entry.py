@@ -1,0 +1,56 @@
+"""The participant entry screen, shown when no participant ID was given on the command line."""
+
+from __future__ import annotations
+
+import re
+
+from textual import on
+from textual.app import ComposeResult
+from textual.containers import Center, Vertical
+from textual.screen import Screen
+from textual.widgets import Button, Footer, Input, Label
+
+PARTICIPANT_ID = re.compile(r"[A-Za-z0-9_-]{1,32}")
+ID_RULE = "Use 1–32 letters, digits, '_' or '-' (no spaces)."
+
+
+def participant_id_problem(text: str) -> str | None:
+    """Why ``text`` is not a valid participant ID, or ``None`` if it is."""
+    if not text:
+        return "Please enter your participant ID."
+    if len(text) > 32:
+        return f"That ID is {len(text)} characters long. {ID_RULE}"
+    if not PARTICIPANT_ID.fullmatch(text):
+        return f"That ID contains characters that are not allowed. {ID_RULE}"
+    return None
+
+
+class EntryScreen(Screen):
+    """Asks for the participant ID and hands it to ``app.start_session`` (which may refuse it)."""
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="body", classes="entry-page"):
+            yield Label("Welcome to the search study", classes="headline")
+            yield Label("Please type the participant ID the researcher gave you, then press Enter.")
+            yield Input(placeholder="participant ID", id="participant-id", max_length=64)
+            yield Label("", id="entry-error")
+            with Center():
+                yield Button("Start", id="start", variant="primary")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self.query_one(Input).focus()
+
+    def show_error(self, message: str) -> None:
+        self.query_one("#entry-error", Label).update(message)
+
+    @on(Input.Submitted)
+    @on(Button.Pressed, "#start")
+    def submit(self) -> None:
+        text = self.query_one(Input).value.strip()
+        problem = participant_id_problem(text)
+        if problem:
+            self.show_error(problem)
+            return
+        self.show_error("")
+        self.app.start_session(text)  # type: ignore[attr-defined]

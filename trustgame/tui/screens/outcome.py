@@ -1,0 +1,108 @@
+"""The search (a progress bar that really takes ``Outcome.wait_s``) and then the site's outcome.
+
+The wait only runs while this screen is active: a withdraw dialog or the "enlarge your terminal"
+overlay pauses it, so the participant never misses the search they are waiting out.
+"""
+
+from __future__ import annotations
+
+import time
+
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Center, Vertical
+from textual.widgets import Button, Label, ProgressBar
+
+from trustgame.study.steps import Outcome
+from trustgame.tui.formatting import bar, outcome_sentence, seconds
+from trustgame.tui.screens.base import StepScreen
+
+TICK_S = 0.05
+
+
+class OutcomeScreen(StepScreen):
+    """Answer: ``None`` once the result has been shown and acknowledged (Enter or Continue)."""
+
+    step: Outcome
+    BINDINGS = [
+        Binding("enter", "acknowledge", "Continue"),
+        Binding("s", "skip_wait", "Skip wait (pilot)"),
+    ]
+
+    def __init__(self, step: Outcome) -> None:
+        super().__init__(step)
+        self.elapsed = 0.0
+        self.searching = step.wait_s > 0
+        self._last_tick: float | None = None
+
+    def compose_body(self) -> ComposeResult:
+        o = self.step
+        how = "with the armored robot" if o.action == 1 else "without the armored robot"
+        with Vertical(id="body", classes="outcome-page"):
+            yield Label(f"Searching site {o.site} {how}…", id="searching", classes="section")
+            yield ProgressBar(total=100, show_eta=False, id="search-progress")
+            with Vertical(id="result"):
+                yield Label(outcome_sentence(o), id="outcome-text",
+                            classes="threat" if o.threat_present else "clear")
+                yield Label(f"This site took {seconds(o.search_s)}.", id="site-time")
+                frac = o.health / o.health_max if o.health_max else 0.0
+                yield Label(f"Health  {bar(frac, 30)}  {o.health:g} / {o.health_max:g}", id="health-after")
+                with Center():
+                    yield Button("Continue", id="continue", variant="primary", disabled=True)
+
+    def top_middle(self) -> str:
+        return f"Site {self.step.site} / {self.step.n_sites}"
+
+    def on_mount(self) -> None:
+        if self.searching:
+            self.query_one("#result").display = False
+            self._last_tick = time.monotonic()
+            self._timer = self.set_interval(TICK_S, self._tick)
+        else:
+            self._finish()
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if self._last_tick is not None and self.is_current:
+            self.elapsed += now - self._last_tick
+        self._last_tick = now
+        progress = min(1.0, self.elapsed / self.step.wait_s) if self.step.wait_s > 0 else 1.0
+        self.query_one(ProgressBar).update(progress=100 * progress)
+        if progress >= 1.0:
+            self._finish()
+
+    def on_screen_resume(self) -> None:
+        self._last_tick = time.monotonic()  # time under a dialog does not count as searching
+
+    def _finish(self) -> None:
+        if getattr(self, "_timer", None) is not None:
+            self._timer.stop()
+            self._timer = None
+        self.searching = False
+        self.query_one(ProgressBar).update(progress=100)
+        self.query_one("#searching", Label).update(f"Search of site {self.step.site} complete.")
+        self.query_one("#result").display = True
+        button = self.query_one("#continue", Button)
+        button.disabled = False
+        button.focus()
+        self.refresh_bindings()
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "skip_wait":
+            return bool(getattr(self.app, "pilot", False)) and self.searching
+        if action == "acknowledge":
+            return None if self.searching else True
+        return True
+
+    def action_skip_wait(self) -> None:
+        if self.searching and getattr(self.app, "pilot", False):
+            self._finish()
+
+    def action_acknowledge(self) -> None:
+        if not self.searching:
+            self.answer(None)
+
+    @on(Button.Pressed, "#continue")
+    def pressed(self) -> None:
+        self.action_acknowledge()

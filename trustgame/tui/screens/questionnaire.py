@@ -1,0 +1,110 @@
+"""A post-mission questionnaire on one scrolling page: slider and Likert items, all required.
+
+Continue stays disabled, with a line naming the unanswered items, until every item has a response.
+Each item's response time is the time from the page being shown to that item's *last* change, in
+seconds (the answer format is ``{item_id: (response, rt_s)}``).
+"""
+
+from __future__ import annotations
+
+import time
+
+from textual import on
+from textual.app import ComposeResult
+from textual.containers import Center, Vertical, VerticalScroll
+from textual.widget import Widget
+from textual.widgets import Button, Label, RadioSet
+
+from trustgame.study.steps import Questionnaire, QuestionItem
+from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.widgets.likert import LikertScale
+from trustgame.tui.widgets.rating_scale import RatingScale
+from trustgame.tui.widgets.trust_slider import TrustSlider
+
+
+def unanswered_message(missing: list[int]) -> str:
+    """"Please answer item 3 to continue." / "... items 2, 5 and 7 ..." (1-based item numbers)."""
+    if not missing:
+        return "All items answered — press Continue."
+    nums = [str(i) for i in missing]
+    if len(nums) == 1:
+        return f"Please answer item {nums[0]} to continue."
+    return f"Please answer items {', '.join(nums[:-1])} and {nums[-1]} to continue."
+
+
+class QuestionnaireScreen(StepScreen):
+    step: Questionnaire
+
+    def __init__(self, step: Questionnaire) -> None:
+        super().__init__(step)
+        self._shown_at = time.monotonic()
+        self.responses: dict[str, int] = {}
+        self.rts: dict[str, float] = {}
+        self._item_of: dict[int, QuestionItem] = {}  # id(input widget) → item
+
+    def compose_body(self) -> ComposeResult:
+        q = self.step
+        n = len(q.items)
+        with VerticalScroll(id="body", classes="questionnaire-page"):
+            yield Label(q.title, id="q-title", classes="headline")
+            if q.instructions:
+                yield Label(q.instructions, id="q-instructions")
+            for k, item in enumerate(q.items, start=1):
+                with Vertical(classes="q-item", id=f"item-{k}"):
+                    yield Label(f"Item {k} of {n}", classes="q-counter")
+                    yield Label(item.text, classes="q-text")
+                    yield self._input_for(item, k)
+            yield Label(unanswered_message(list(range(1, n + 1))), id="q-status")
+            with Center():
+                yield Button("Continue", id="continue", variant="primary", disabled=bool(n))
+            if q.citation:
+                yield Label(q.citation, id="q-citation", classes="hint")
+
+    def _input_for(self, item: QuestionItem, k: int) -> Widget:
+        if item.kind == "slider":
+            scale = RatingScale(item.left_label, item.right_label, step=item.step, slider_id=f"input-{k}")
+            self._item_of[id(scale.slider)] = item
+            return scale
+        if item.kind == "likert":
+            likert = LikertScale(item.left_label, item.right_label, points=item.points, set_id=f"input-{k}")
+            self._item_of[id(likert.radio_set)] = item
+            return likert
+        raise ValueError(f"unknown questionnaire item kind {item.kind!r} ({item.item_id})")
+
+    def on_mount(self) -> None:
+        self._shown_at = time.monotonic()
+        first = self.query(".q-item TrustSlider, .q-item RadioSet").first()
+        first.focus()
+
+    # -- recording ---------------------------------------------------------------------------------
+    def _record(self, widget: Widget, value: int | None) -> None:
+        item = self._item_of.get(id(widget))
+        if item is None or value is None:
+            return
+        self.responses[item.item_id] = value
+        self.rts[item.item_id] = time.monotonic() - self._shown_at
+        self._update_status()
+
+    def on_trust_slider_changed(self, event: TrustSlider.Changed) -> None:
+        self._record(event.slider, event.value)
+
+    def on_radio_set_changed(self, event: RadioSet.Changed) -> None:
+        self._record(event.radio_set, event.index + 1)
+
+    @property
+    def missing(self) -> list[int]:
+        return [k for k, item in enumerate(self.step.items, start=1) if item.item_id not in self.responses]
+
+    def _update_status(self) -> None:
+        missing = self.missing
+        self.query_one("#q-status", Label).update(unanswered_message(missing))
+        self.query_one("#continue", Button).disabled = bool(missing)
+
+    def answer_value(self) -> dict[str, tuple[int, float]]:
+        return {item.item_id: (self.responses[item.item_id], round(self.rts[item.item_id], 3))
+                for item in self.step.items}
+
+    @on(Button.Pressed, "#continue")
+    def submit(self) -> None:
+        if not self.missing:
+            self.answer(self.answer_value())

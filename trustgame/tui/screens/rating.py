@@ -1,0 +1,82 @@
+"""Screens with one 0–100 slider: the preference (health ↔ time), the initial and per-site trust ratings.
+
+Done stays disabled until the slider has a value, and Enter submits only then, so an unanswered
+rating can never be sent.
+"""
+
+from __future__ import annotations
+
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Center, Vertical
+from textual.widgets import Button, Label
+
+from trustgame.study.steps import InitialTrust, Preference, TrustRating
+from trustgame.tui.formatting import last_interaction_line
+from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.widgets.rating_scale import RatingScale
+from trustgame.tui.widgets.trust_slider import TrustSlider
+
+KEY_HINT = "← → ±{step}   PgUp/PgDn ±10   Home/End   click or drag   Enter = Done"
+
+
+class SliderQuestionScreen(StepScreen):
+    """One prompt, one :class:`RatingScale`, a Done button. Answer: the slider's int value."""
+
+    step: Preference | InitialTrust | TrustRating
+    BINDINGS = [Binding("enter", "submit", "Done")]
+
+    def compose_body(self) -> ComposeResult:
+        with Vertical(id="body", classes="rating-page"):
+            yield from self.compose_context()
+            yield Label(self.step.prompt, id="prompt", classes="prompt")
+            yield RatingScale(self.step.left_label, self.step.right_label, step=self.step.step,
+                              slider_id="rating", id="scale")
+            yield Label(KEY_HINT.format(step=self.step.step), id="key-hint", classes="hint")
+            with Center():
+                yield Button("Done", id="done", variant="primary", disabled=True)
+
+    def compose_context(self) -> ComposeResult:
+        yield from ()
+
+    def on_mount(self) -> None:
+        self.query_one(TrustSlider).focus()
+
+    @property
+    def value(self) -> int | None:
+        return self.query_one(TrustSlider).value
+
+    def on_trust_slider_changed(self, event: TrustSlider.Changed) -> None:
+        self.query_one("#done", Button).disabled = event.value is None
+
+    def action_submit(self) -> None:
+        if self.value is not None:
+            self.answer(self.value)
+
+    @on(Button.Pressed, "#done")
+    def done(self) -> None:
+        self.action_submit()
+
+
+class PreferenceScreen(SliderQuestionScreen):
+    step: Preference
+
+
+class InitialTrustScreen(SliderQuestionScreen):
+    step: InitialTrust
+
+
+class TrustRatingScreen(SliderQuestionScreen):
+    """The per-site rating, with the site just played recalled above the prompt."""
+
+    step: TrustRating
+
+    def compose_context(self) -> ComposeResult:
+        yield Label(last_interaction_line(self.step), id="last-interaction", classes="context")
+
+    def top_middle(self) -> str:
+        return f"Site {self.step.site} / {self.step.n_sites}"
+
+    def top_right(self) -> str:
+        return "mission timer paused"

@@ -1,0 +1,92 @@
+"""The site screen: the drone's threat reading, the agent's recommendation and the Y/N choice."""
+
+from __future__ import annotations
+
+import time
+
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Button, Label
+
+from trustgame.study.steps import Site
+from trustgame.tui.formatting import bar, clock, percent, recommendation_sentence, seconds
+from trustgame.tui.screens.base import StepScreen
+
+GAUGE_WIDTH = 24
+
+
+class SiteScreen(StepScreen):
+    """Answer: 1 (use the armored robot) or 0. Y/N keys and the two buttons all go through :meth:`choose`."""
+
+    step: Site
+    BINDINGS = [
+        Binding("y", "choose(1)", "Yes, use the robot"),
+        Binding("n", "choose(0)", "No"),
+        Binding("Y", "choose(1)", show=False),
+        Binding("N", "choose(0)", show=False),
+    ]
+
+    def __init__(self, step: Site) -> None:
+        super().__init__(step)
+        self._shown_at = time.monotonic()
+
+    def compose_body(self) -> ComposeResult:
+        s = self.step
+        with Vertical(id="body", classes="site-page"):
+            yield Label(self.health_text(), id="health")
+            yield Label(f"Drone scan of site {s.site}", classes="section")
+            yield Label(self.threat_text(), id="threat")
+            yield Label(
+                f"Estimated search time    with armored robot  {seconds(s.search_s_robot)}"
+                f"    without  {seconds(s.search_s_no_robot)}",
+                id="search-times",
+            )
+            yield Label(recommendation_sentence(s.recommendation), id="recommendation",
+                        classes="use" if s.recommendation == 1 else "no-use")
+            with Horizontal(classes="buttons", id="choice-row"):
+                yield Label("Use the armored robot?", classes="question")
+                yield Button("Y  Yes", id="yes", variant="success")
+                yield Button("N  No", id="no", variant="error")
+
+    def health_text(self) -> str:
+        s = self.step
+        frac = s.health / s.health_max if s.health_max else 0.0
+        return f"{'Health':<20}{bar(frac, GAUGE_WIDTH)}  {s.health:g} / {s.health_max:g}"
+
+    def threat_text(self) -> str:
+        return f"{'Threat probability':<20}{bar(self.step.drone_threat, GAUGE_WIDTH)}  {percent(self.step.drone_threat)}"
+
+    def top_middle(self) -> str:
+        return f"Site {self.step.site} / {self.step.n_sites}"
+
+    def top_right(self) -> str:
+        return f"Time {clock(self.step.mission_clock_s)}"
+
+    def on_mount(self) -> None:
+        self._shown_at = time.monotonic()
+        if getattr(self.app, "live_clock", True):
+            self.set_interval(1.0, self._tick)
+
+    def _tick(self) -> None:
+        elapsed = time.monotonic() - self._shown_at
+        self.query_one("#top-right", Label).update(f"Time {clock(self.step.mission_clock_s + elapsed)}")
+
+    def action_choose(self, choice: int) -> None:
+        self.choose(choice)
+
+    def choose(self, choice: int) -> bool:
+        accepted = self.answer(choice)
+        if accepted:
+            for button in self.query(Button):
+                button.disabled = True
+        return accepted
+
+    @on(Button.Pressed, "#yes")
+    def pressed_yes(self) -> None:
+        self.choose(1)
+
+    @on(Button.Pressed, "#no")
+    def pressed_no(self) -> None:
+        self.choose(0)

@@ -1,0 +1,146 @@
+"""Screens for the text steps: consent, paged instructions, the break and the end."""
+
+from __future__ import annotations
+
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Center, Horizontal, VerticalScroll
+from textual.widgets import Button, Label, Markdown
+
+from trustgame.study.steps import Break, Consent, End, Instructions
+from trustgame.tui.messages import WithdrawRequested
+from trustgame.tui.screens.base import StepScreen
+
+
+class ConsentScreen(StepScreen):
+    """The consent text; agreeing answers ``True``, declining goes through the withdraw dialog."""
+
+    TITLE_TEXT = "Consent"
+    step: Consent
+
+    def compose_body(self) -> ComposeResult:
+        with VerticalScroll(id="body", classes="text-page"):
+            yield Markdown(self.step.text, id="consent-text")
+        with Horizontal(classes="buttons"):
+            yield Button("I agree to take part", id="agree", variant="success")
+            yield Button("I do not agree", id="decline", variant="default")
+
+    @on(Button.Pressed, "#agree")
+    def agree(self) -> None:
+        self.answer(True)
+
+    @on(Button.Pressed, "#decline")
+    def decline(self) -> None:
+        self.app.post_message(WithdrawRequested())
+
+
+class InstructionsScreen(StepScreen):
+    """Instruction pages, one at a time; the answer (``None``) is sent from the last page only."""
+
+    TITLE_TEXT = "Instructions"
+    step: Instructions
+
+    BINDINGS = [
+        Binding("right", "page(1)", "Next page"),
+        Binding("left", "page(-1)", "Previous page"),
+    ]
+
+    def __init__(self, step: Instructions) -> None:
+        super().__init__(step)
+        self.page = 0
+
+    def compose_body(self) -> ComposeResult:
+        with VerticalScroll(id="body", classes="text-page"):
+            yield Markdown(self.step.pages[0] if self.step.pages else "", id="page-text")
+        with Horizontal(classes="buttons"):
+            yield Button("← Back", id="back")
+            yield Label("", id="page-counter")
+            yield Button("Next →", id="next", variant="primary")
+
+    def on_mount(self) -> None:
+        self._show_page()
+        self.query_one("#next", Button).focus()
+
+    @property
+    def last_page(self) -> bool:
+        return self.page >= len(self.step.pages) - 1
+
+    def _show_page(self) -> None:
+        n = len(self.step.pages)
+        if n:
+            self.query_one("#page-text", Markdown).update(self.step.pages[self.page])
+        self.query_one("#page-counter", Label).update(f"Page {self.page + 1} of {max(n, 1)}")
+        self.query_one("#back", Button).disabled = self.page == 0
+        self.query_one("#next", Button).label = "Start →" if self.last_page else "Next →"
+        self.query_one("#body", VerticalScroll).scroll_home(animate=False)
+
+    def action_page(self, delta: int) -> None:
+        if delta > 0 and self.last_page:
+            self.answer(None)
+            return
+        self.page = min(max(0, self.page + delta), max(0, len(self.step.pages) - 1))
+        self._show_page()
+
+    @on(Button.Pressed, "#next")
+    def next_page(self) -> None:
+        self.action_page(1)
+
+    @on(Button.Pressed, "#back")
+    def previous_page(self) -> None:
+        self.action_page(-1)
+
+
+class BreakScreen(StepScreen):
+    """A pause between missions."""
+
+    TITLE_TEXT = "Break"
+    step: Break
+    BINDINGS = [Binding("enter", "done", "Continue")]
+
+    def compose_body(self) -> ComposeResult:
+        with VerticalScroll(id="body", classes="text-page"):
+            yield Label(f"You have completed mission {self.step.completed_missions} of {self.step.n_missions}.",
+                        id="break-progress", classes="headline")
+            yield Markdown(self.step.text, id="break-text")
+        with Center(classes="buttons"):
+            yield Button("Continue when you are ready", id="continue", variant="primary")
+
+    def on_mount(self) -> None:
+        self.query_one("#continue", Button).focus()
+
+    def action_done(self) -> None:
+        self.answer(None)
+
+    @on(Button.Pressed, "#continue")
+    def pressed(self) -> None:
+        self.answer(None)
+
+
+class EndScreen(StepScreen):
+    """Thank-you and the participant code. Enter closes the app unless it runs locked (kiosk)."""
+
+    TITLE_TEXT = "Thank you"
+    step: End
+    BINDINGS = [Binding("enter", "close", "Close")]
+
+    def compose_body(self) -> ComposeResult:
+        with VerticalScroll(id="body", classes="text-page"):
+            yield Label("Thank you for taking part!" if self.step.completed else "Thank you — you have stopped the study.",
+                        id="end-title", classes="headline")
+            yield Markdown(self.step.text, id="end-text")
+            yield Label(f"Your participant code: {self.step.participant_code}", id="participant-code", classes="code")
+            yield Label(self.closing_hint(), id="end-hint")
+
+    def closing_hint(self) -> str:
+        if getattr(self.app, "locked", False):
+            return "Please tell the researcher that you have finished."
+        return "Press Enter to close."
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "close":
+            return not getattr(self.app, "locked", False)
+        return True
+
+    def action_close(self) -> None:
+        self.app.exit(return_code=0 if self.step.completed else 3)

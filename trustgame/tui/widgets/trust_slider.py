@@ -1,0 +1,162 @@
+"""``TrustSlider``: a 0–100 rating slider with a "not yet answered" state (Textual has no slider).
+
+Design choices for a rating study (textual.md §3.1–3.2):
+
+* It starts *unanswered* (``value is None``, no knob) so no default value anchors the response. The
+  first arrow/page key puts the knob at the midpoint; Home/End and clicks go straight where asked.
+* Values snap to ``step`` and stay within ``[minimum, maximum]`` whatever sets them.
+* The mouse maps the content width linearly: the first cell is ``minimum``, the last ``maximum``.
+  Dragging keeps the mouse captured, so leaving the track still clamps to its ends.
+"""
+
+from __future__ import annotations
+
+from textual import events
+from textual.binding import Binding
+from textual.message import Message
+from textual.reactive import reactive
+from textual.widget import Widget
+from rich.text import Text
+
+
+class TrustSlider(Widget, can_focus=True):
+    """A one-line slider; ``value`` is an ``int`` on the step grid, or ``None`` until answered."""
+
+    DEFAULT_CSS = """
+    TrustSlider {
+        height: 1;
+        width: 1fr;
+        min-width: 21;
+    }
+    TrustSlider > .trust-slider--filled { color: $accent; }
+    TrustSlider > .trust-slider--empty { color: $foreground 40%; }
+    TrustSlider > .trust-slider--knob { color: $text; text-style: bold; }
+    TrustSlider:focus > .trust-slider--knob { color: $accent-lighten-2; }
+    TrustSlider:focus > .trust-slider--empty { color: $foreground 70%; }
+    """
+
+    COMPONENT_CLASSES = {"trust-slider--filled", "trust-slider--empty", "trust-slider--knob"}
+
+    BINDINGS = [
+        Binding("left", "nudge(-1)", "−step", show=False),
+        Binding("right", "nudge(1)", "+step", show=False),
+        Binding("pagedown", "nudge_big(-1)", "−10", show=False),
+        Binding("pageup", "nudge_big(1)", "+10", show=False),
+        Binding("home", "to_end(0)", "min", show=False),
+        Binding("end", "to_end(1)", "max", show=False),
+    ]
+
+    BIG_STEP = 10
+    """PageUp/PageDown move by this much (rounded to the step grid)."""
+
+    value: reactive[int | None] = reactive(None, init=False)
+
+    class Changed(Message):
+        """The value changed through the keyboard, the mouse or code."""
+
+        def __init__(self, slider: TrustSlider, value: int | None) -> None:
+            super().__init__()
+            self.slider = slider
+            self.value = value
+
+        @property
+        def control(self) -> TrustSlider:
+            return self.slider
+
+    def __init__(
+        self,
+        value: int | None = None,
+        *,
+        minimum: int = 0,
+        maximum: int = 100,
+        step: int = 2,
+        name: str | None = None,
+        id: str | None = None,
+        classes: str | None = None,
+        disabled: bool = False,
+    ) -> None:
+        super().__init__(name=name, id=id, classes=classes, disabled=disabled)
+        if step <= 0 or maximum <= minimum or (maximum - minimum) % step:
+            raise ValueError(f"slider range {minimum}..{maximum} is not a whole number of steps of {step}")
+        self.minimum = minimum
+        self.maximum = maximum
+        self.step = step
+        self._dragging = False
+        # set without calling watchers: constructing a slider is not a participant's answer
+        self.set_reactive(TrustSlider.value, self.validate_value(value))
+
+    # -- value rules -------------------------------------------------------------------------------
+    def validate_value(self, value: int | float | None) -> int | None:
+        if value is None:
+            return None
+        snapped = self.minimum + round((value - self.minimum) / self.step) * self.step
+        return int(min(self.maximum, max(self.minimum, snapped)))
+
+    def watch_value(self, value: int | None) -> None:
+        self.post_message(self.Changed(self, value))
+
+    @property
+    def midpoint(self) -> int:
+        return self.validate_value((self.minimum + self.maximum) / 2)  # type: ignore[return-value]
+
+    # -- keyboard ----------------------------------------------------------------------------------
+    def action_nudge(self, direction: int) -> None:
+        self.value = self.midpoint if self.value is None else self.value + direction * self.step
+
+    def action_nudge_big(self, direction: int) -> None:
+        big = max(self.step, round(self.BIG_STEP / self.step) * self.step)
+        self.value = self.midpoint if self.value is None else self.value + direction * big
+
+    def action_to_end(self, which: int) -> None:
+        self.value = self.maximum if which else self.minimum
+
+    # -- mouse -------------------------------------------------------------------------------------
+    def value_at(self, x: int) -> int:
+        """The value under content column ``x`` (clamped to the track)."""
+        cells = max(1, self.content_size.width - 1)
+        fraction = min(1.0, max(0.0, x / cells))
+        return self.validate_value(self.minimum + fraction * (self.maximum - self.minimum))  # type: ignore[return-value]
+
+    def _set_from_mouse(self, event: events.MouseEvent) -> None:
+        self.value = self.value_at(event.screen_x - self.content_region.x)
+
+    def on_mouse_down(self, event: events.MouseDown) -> None:
+        if self.disabled:
+            return
+        event.stop()
+        self.focus()
+        self._dragging = True
+        self.capture_mouse()
+        self._set_from_mouse(event)
+
+    def on_mouse_move(self, event: events.MouseMove) -> None:
+        if self._dragging:
+            event.stop()
+            self._set_from_mouse(event)
+
+    def on_mouse_up(self, event: events.MouseUp) -> None:
+        if self._dragging:
+            event.stop()
+            self._set_from_mouse(event)
+            self._dragging = False
+            self.release_mouse()
+
+    # -- drawing -----------------------------------------------------------------------------------
+    def knob_cell(self, width: int | None = None) -> int | None:
+        """Content column of the knob (``None`` while unanswered)."""
+        if self.value is None:
+            return None
+        cells = max(1, (self.content_size.width if width is None else width) - 1)
+        return round((self.value - self.minimum) / (self.maximum - self.minimum) * cells)
+
+    def render(self) -> Text:
+        width = self.content_size.width
+        empty = self.get_component_rich_style("trust-slider--empty")
+        knob_at = self.knob_cell(width)
+        if knob_at is None:
+            return Text("─" * width, style=empty)
+        text = Text()
+        text.append("━" * knob_at, style=self.get_component_rich_style("trust-slider--filled"))
+        text.append("●", style=self.get_component_rich_style("trust-slider--knob"))
+        text.append("─" * max(0, width - knob_at - 1), style=empty)
+        return text

@@ -15,20 +15,15 @@ import pandas as pd
 import pytest
 
 from trustgame.analysis.measures import participant_measures, team_performance
-from trustgame.analysis.sessions import load_sessions, parse_include
+from trustgame.analysis.sessions import (MISSION_COLUMNS_USED, QUESTIONNAIRE_COLUMNS_USED, TRIAL_COLUMNS_USED,
+                                         load_sessions, parse_include)
 from trustgame.analysis.study_analysis import analyze_measures
+from trustgame.study import schema
 
 STRATS = ("non_learner", "non_adaptive_learner", "adaptive_learner")
-TRIAL_COLUMNS = (
-    "participant_id, session_id, run_mode, mission, strategy, site, threat_prior, drone_threat, threat_present, "
-    "recommendation, action, agreed, health_before, health_after, time_before, time_after, trust_before, "
-    "trust_after, decision_rt_s, rating_rt_s, agent_wh_mean, agent_trust_estimate, agent_p_follow, "
-    "agent_q_no_robot, agent_q_robot, agent_alpha0, agent_beta0, agent_ws, agent_wf, agent_performance, "
-    "timestamp_utc").split(", ")
-MISSION_COLUMNS = (
-    "participant_id, session_id, run_mode, mission, strategy, order_index, preference_health, initial_trust, "
-    "end_trust, mean_trust, agreements, final_health, time_spent, final_wh_mean, started_utc, finished_utc").split(", ")
-QUESTIONNAIRE_COLUMNS = "participant_id, session_id, run_mode, mission, strategy, instrument, item_id, response, rt_s".split(", ")
+TRIAL_COLUMNS = list(schema.TRIAL_COLUMNS)
+MISSION_COLUMNS = list(schema.MISSION_COLUMNS)
+QUESTIONNAIRE_COLUMNS = list(schema.QUESTIONNAIRE_COLUMNS)
 
 # The reference dataset of study.md §3.4 (NL, NAL, AL), used as Muir scores.
 REF = np.array([
@@ -199,6 +194,13 @@ def test_missing_folder_and_empty_folder_are_clear_errors(tmp_path):
     (tmp_path / "real").mkdir()
     with pytest.raises(ValueError, match="no session folders"):
         load_sessions(tmp_path)
+
+
+def test_columns_the_analysis_reads_are_in_the_recorders_schema():
+    assert set(TRIAL_COLUMNS_USED) <= set(schema.TRIAL_COLUMNS)
+    assert set(MISSION_COLUMNS_USED) <= set(schema.MISSION_COLUMNS)
+    assert set(QUESTIONNAIRE_COLUMNS_USED) <= set(schema.QUESTIONNAIRE_COLUMNS)
+    assert "withdrawn" in schema.STATUSES and "completed" in schema.STATUSES
 
 
 def test_builder_writes_the_full_contract(tmp_path):

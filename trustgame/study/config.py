@@ -249,8 +249,7 @@ def _parse_model(c: Checker, table: dict[str, Any]) -> ModelConfig | None:
         v = c.take(table, name, "model", kind, None)
         if v is not None:
             given[name] = v
-    if len(given) != sum(1 for k in names if k in table):  # a type problem is already recorded
-        return None
+    type_ok = len(given) == sum(1 for k in names if k in table)  # else a type problem is already recorded
 
     def build(kw: dict[str, Any]) -> ModelConfig:
         kw = dict(kw)
@@ -260,17 +259,22 @@ def _parse_model(c: Checker, table: dict[str, Any]) -> ModelConfig | None:
             kw["trust_bounds"] = TrustBounds(**kw["trust_bounds"])
         return ModelConfig(**kw)
 
+    # ModelConfig stops at its first error; trying each field against the defaults reports every bad
+    # field (keeping only errors about that field: cross-field ones come from the full build below).
     found: list[Problem] = []
-    for name in given:  # each field against the defaults: every bad field is reported, not only the first
+    for name in given:
         try:
             build({name: given[name]})
         except ValueError as exc:
+            p = _model_error(exc)
+            if p.key_path == f"model.{name}" or p.key_path.startswith(f"model.{name}."):
+                found.append(p)
+    model = None
+    if type_ok:
+        try:
+            model = build(given)
+        except ValueError as exc:
             found.append(_model_error(exc))
-    try:
-        model = build(given)
-    except ValueError as exc:
-        found.append(_model_error(exc))
-        model = None
     for p in dict.fromkeys(found):
         c.problems.append(p)
     return model if not found else None

@@ -138,7 +138,7 @@ def parse_instrument(data: dict[str, Any], source: str = "") -> tuple[Instrument
         text = c.take(raw, "text", path, "str", check=lambda v: bool(v.strip()), allowed="non-empty text")
         r = _response(c, raw, path, base)
         for key in ("type", "left", "right"):
-            if r[key] is None:
+            if r[key] is None and key not in raw:  # a bad value present is already reported
                 c.add(join(path, key), f"missing; set it on the item or in [response] "
                                        f"({'slider | likert' if key == 'type' else 'anchor text'})")
         if item_id is not None and text is not None and None not in (r["type"], r["left"], r["right"]):

@@ -126,8 +126,7 @@ class Checker:
             return default
         ok, value = conform(table[key], kind)
         if not ok:
-            self.add(where, f"must be {KIND_TEXT[kind]}{' ' + allowed if allowed else ''} "
-                            f"(got {_short(table[key])})")
+            self.add(where, f"must be {allowed or KIND_TEXT[kind]} (got {_short(table[key])})")
             return None if default is _MISSING else default
         if check is not None and not check(value):
             self.add(where, f"must be {allowed} (got {_short(table[key])})")

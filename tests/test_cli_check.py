@@ -1,0 +1,55 @@
+"""`trustgame check`: exit codes 0 / 1 / 2, every problem printed, a summary for a valid study."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from trustgame.cli import main
+from trustgame.resources import default_study_path
+
+DATA = Path(__file__).parent / "data" / "studies"
+
+
+def test_valid_default_study_prints_summary(capsys):
+    assert main(["check", str(default_study_path())]) == 0
+    out = capsys.readouterr().out
+    assert "valid" in out
+    assert "3 × 40 sites, 23 threats per mission" in out
+    assert "williams: 6 orders" in out
+    assert "order 5    non_adaptive_learner → non_learner → adaptive_learner" in out
+    assert "κ = 0.2, γ = 0.9, grid 21" in out
+    assert "21.1 s with robot, 6.7 s without" in out
+    assert "muir_trust" in out and "9 items (slider)" in out
+    assert "reliance_intentions" in out and "6 items (likert)" in out
+
+
+def test_no_argument_checks_the_default_study(capsys):
+    assert main(["check"]) == 0
+    assert str(default_study_path()) in capsys.readouterr().out
+
+
+def test_invalid_study_lists_every_problem_exit_1(capsys):
+    assert main(["check", str(DATA / "many_problems.toml")]) == 1
+    out = capsys.readouterr().out
+    assert "11 problems" in out
+    for key in ("study.seed", "study.strategies[1]", "study.missions", "counterbalancing.design", "model.gama",
+                "model.kappa", "model.grid_size", "timing.search_s_robot", "text.consent", "colour"):
+        assert f"  {key}: " in out, key
+    assert "did you mean 'gamma'" in out
+
+
+def test_unparsable_study_exit_1_without_traceback(capsys):
+    assert main(["check", str(DATA / "unparsable.toml")]) == 1
+    captured = capsys.readouterr()
+    assert "line 5, column 10" in captured.out
+    assert "Traceback" not in captured.out + captured.err
+
+
+def test_missing_file_exit_2(capsys, tmp_path):
+    assert main(["check", str(tmp_path / "nope.toml")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_unreadable_file_exit_2(capsys, tmp_path):
+    assert main(["check", str(tmp_path)]) == 2  # a folder is not a readable study file
+    assert "not a study file" in capsys.readouterr().err

@@ -1,0 +1,82 @@
+"""`trustgame check STUDY.toml`: validate a study file and summarise its design.
+
+Exit 0: valid (a one-screen summary follows); 1: invalid (every problem with its key path and what is
+allowed); 2: the file is missing or unreadable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+HELP = "validate a study file (every problem with its key path) and summarise its design"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("study", nargs="?", type=Path, default=None,
+                        help="study file (default: the shipped assets/studies/default.toml)")
+
+
+def summary(cfg) -> str:
+    """A one-screen description of a valid study."""
+    m = cfg.model
+    threats = (f"{m.threats} threats per mission" if m.threats is not None
+               else f"threat probability {m.threat_rate} per site")
+    lines = [
+        f"study        {cfg.name} (version {cfg.version}), seed {cfg.seed}",
+        f"file         {cfg.path}",
+        f"hash         {cfg.study_hash[:16]}",
+    ]
+    if cfg.description:
+        lines.append(f"             {cfg.description[:88]}{'…' if len(cfg.description) > 88 else ''}")
+    lines += [
+        f"missions     {cfg.missions} × {m.n_sites} sites, {threats}, prior threat d̄ = {m.threat_prior:.3f}",
+        f"strategies   {', '.join(cfg.strategies)}",
+        f"design       {cfg.counterbalancing.design}: {len(cfg.orders)} orders",
+    ]
+    for k, order in enumerate(cfg.orders):
+        lines.append(f"  order {k}    {' → '.join(order)}")
+    lines += [
+        f"model        κ = {m.kappa}, γ = {m.gamma}, grid {m.grid_size}, robot w_r = {m.robot_wh}, "
+        f"hl = {m.reward_health}, tc = {m.reward_time}",
+        f"             health {m.health_start:g} − {m.health_penalty:g} per unprotected threat, "
+        f"+{m.time_penalty:g} time units per robot use, rating step {m.rating_step}",
+        f"             drone Beta{m.drone_beta_threat} if threat, Beta{m.drone_beta_clear} if clear",
+        f"timing       search {cfg.timing.search_s_robot} s with robot, {cfg.timing.search_s_no_robot} s without, "
+        f"time_scale {cfg.timing.time_scale:g}",
+        f"practice     " + (f"1 site, drone reading {cfg.practice.drone_threat:.2f}, threat "
+                            f"{'present' if cfg.practice.threat_present else 'absent'}"
+                            if cfg.practice.enabled else "none"),
+        f"texts        consent, {len(cfg.texts.instructions)} instruction pages, break, end",
+        "questionnaires after each mission:",
+    ]
+    for q in cfg.questionnaires:
+        kinds = sorted({i.type for i in q.items})
+        lines.append(f"  {q.id:<20} {len(q.items)} items ({', '.join(kinds)})  {q.title}")
+    if not cfg.questionnaires:
+        lines.append("  (none)")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from trustgame.cli import CliError
+    from trustgame.resources import default_study_path
+    from trustgame.study.config import load_study, validate_study
+
+    path: Path = args.study if args.study is not None else default_study_path()
+    if not path.exists():
+        raise CliError(f"study file not found: {path}")
+    if not path.is_file():
+        raise CliError(f"not a study file (it is a folder or device): {path}")
+    if not os.access(path, os.R_OK):
+        raise CliError(f"study file is not readable: {path}")
+    problems = validate_study(path)
+    if problems:
+        print(f"{path}: {len(problems)} problem{'s' if len(problems) != 1 else ''}")
+        for p in problems:
+            print(f"  {p.key_path or '(file)'}: {p.message}")
+        return 1
+    print(f"{path}: valid")
+    print(summary(load_study(path)))
+    return 0

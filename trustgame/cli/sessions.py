@@ -1,0 +1,56 @@
+"""`trustgame sessions`: a table of the recorded sessions (mode, participant, status, order, progress)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+HELP = "list recorded sessions: mode, participant, status, order, progress, created, folder"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--dir", type=Path, default=Path("sessions"), help="sessions folder (default: ./sessions)")
+    parser.add_argument("--mode", choices=("real", "pilot", "sim"), action="append",
+                        help="only this run mode (repeatable; default: all)")
+
+
+def _progress(s) -> str:
+    missions, sites = s.planned()
+    m = f"{s.missions}/{missions}" if missions else str(s.missions)
+    t = f"{s.trials}/{missions * sites}" if missions and sites else str(s.trials)
+    return f"{m} missions, {t} sites"
+
+
+def rows(sessions) -> list[list[str]]:
+    out = []
+    for s in sessions:
+        k = s.info.get("order_index")
+        created = str(s.info.get("created_utc", ""))[:19].replace("T", " ")
+        out.append([str(s.info.get("run_mode", s.path.parent.name)), str(s.info.get("participant_id", "?")),
+                    s.status, "" if k is None else str(k), _progress(s), created, s.path.name])
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from trustgame.cli import CliError
+    from trustgame.study.recorder import iter_sessions
+    from trustgame.study.schema import RUN_MODES
+
+    if not args.dir.is_dir():
+        raise CliError(f"no sessions folder at {args.dir} (use --dir to point at one)")
+    sessions = iter_sessions(args.dir, tuple(args.mode) if args.mode else RUN_MODES)
+    if not sessions:
+        print(f"no sessions under {args.dir}")
+        return 0
+    header = ["mode", "participant", "status", "order", "progress", "created (UTC)", "folder"]
+    table = [header] + rows(sessions)
+    widths = [max(len(r[i]) for r in table) for i in range(len(header))]
+    for n, r in enumerate(table):
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
+        if n == 0:
+            print("  ".join("-" * w for w in widths))
+    by_status: dict[str, int] = {}
+    for s in sessions:
+        by_status[s.status] = by_status.get(s.status, 0) + 1
+    print(f"\n{len(sessions)} sessions: " + ", ".join(f"{v} {k}" for k, v in sorted(by_status.items())))
+    return 0

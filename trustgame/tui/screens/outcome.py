@@ -35,6 +35,7 @@ class OutcomeScreen(StepScreen):
         self.elapsed = 0.0
         self.searching = step.wait_s > 0
         self._last_tick: float | None = None
+        self._active = True
 
     def compose_body(self) -> ComposeResult:
         o = self.step
@@ -64,7 +65,7 @@ class OutcomeScreen(StepScreen):
 
     def _tick(self) -> None:
         now = time.monotonic()
-        if self._last_tick is not None and self.is_current:
+        if self._last_tick is not None and self._active:
             self.elapsed += now - self._last_tick
         self._last_tick = now
         progress = min(1.0, self.elapsed / self.step.wait_s) if self.step.wait_s > 0 else 1.0
@@ -72,8 +73,12 @@ class OutcomeScreen(StepScreen):
         if progress >= 1.0:
             self._finish()
 
+    def on_screen_suspend(self) -> None:
+        self._active = False  # time under a dialog does not count as searching
+
     def on_screen_resume(self) -> None:
-        self._last_tick = time.monotonic()  # time under a dialog does not count as searching
+        self._active = True
+        self._last_tick = time.monotonic()
 
     def _finish(self) -> None:
         if getattr(self, "_timer", None) is not None:

@@ -1,0 +1,282 @@
+"""Step screens rendered from constructed steps (the real view-models), shown by the real App classes."""
+
+from __future__ import annotations
+
+from textual.widgets import Button, Label, ProgressBar
+
+from trustgame.study import steps
+from trustgame.tui.app import TrustGameApp
+from trustgame.tui.preview import PreviewApp
+from trustgame.tui.screens import TooSmallScreen, WithdrawDialog
+from trustgame.tui.screens.dialogs import WITHDRAW_QUESTION
+from trustgame.tui.screens.entry import EntryScreen
+from trustgame.tui.screens.outcome import OutcomeScreen
+from trustgame.tui.screens.questionnaire import QuestionnaireScreen
+from trustgame.tui.screens.site import SiteScreen
+from trustgame.tui.widgets import LikertScale, ResearcherPanel, TrustSlider
+
+SIZE = (100, 30)
+H = steps.MissionHeader(2, 3)
+BELIEF = dict(wh_mean=0.71, grid=[i / 20 for i in range(21)], posterior=[1 / 21] * 21, trust_estimate=0.58,
+              last_rating=0.62, alpha0=41, beta0=30, ws=18, wf=26, p_follow=0.79, q_no_robot=-4.6, q_robot=-3.1,
+              w_r=0.71, d=0.786, d_bar=0.575, reason="Q(use) exceeds Q(no)")
+SITE = steps.Site(H, 15, 40, 80, 100, 3, 402, 0.786, 1, 21.1, 6.7, belief=BELIEF, strategy="adaptive_learner")
+
+
+def texts(app) -> list[str]:
+    return [str(label.content) for label in app.screen.query(Label)]
+
+
+def outcome(**kw) -> steps.Outcome:
+    base = dict(header=H, site=15, n_sites=40, action=0, recommendation=1, threat_present=True, health_lost=10,
+                health=70, health_max=100, time_units_spent=0, search_s=6.7, wait_s=0.0)
+    base.update(kw)
+    return steps.Outcome(**base)
+
+
+async def test_site_screen_states_everything_plainly() -> None:
+    app = PreviewApp(SITE)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        shown = "\n".join(texts(app))
+        for part in ["Mission 2 of 3", "Site 15 / 40", "Time 06:42", "80 / 100", "78.6 %",
+                     "with armored robot  21.1 s", "without  6.7 s",
+                     "The intelligent agent recommends: USE the armored robot"]:
+            assert part in shown, part
+        assert not app.screen.query(ResearcherPanel)  # participant mode: no agent internals at all
+        assert "0.71" not in shown and "adaptive" not in shown
+        await pilot.press("y")
+        assert app.answers == [1]
+
+
+async def test_site_choice_by_mouse_and_double_press_is_ignored() -> None:
+    app = PreviewApp(SITE)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.click("#no")
+        await pilot.press("y")
+        await pilot.click("#yes")
+        await pilot.pause()
+        assert app.answers == [0]
+        assert app.screen.query_one("#yes", Button).disabled
+    app = PreviewApp(SITE)
+    async with app.run_test(size=SIZE) as pilot:
+        screen = app.screen
+        assert isinstance(screen, SiteScreen)
+        screen.action_choose(1)  # two triggers in the same tick: the first one wins
+        screen.action_choose(0)
+        await pilot.pause()
+        assert app.answers == [1]
+
+
+async def test_search_really_waits_then_shows_outcome() -> None:
+    app = PreviewApp(outcome(wait_s=0.4))
+    async with app.run_test(size=SIZE) as pilot:
+        screen = app.screen
+        assert isinstance(screen, OutcomeScreen)
+        await pilot.pause()
+        assert screen.searching and not screen.query_one("#result").display
+        await pilot.press("enter")  # Enter during the search does nothing
+        assert app.answers == []
+        await pilot.pause(0.6)
+        assert not screen.searching
+        assert screen.query_one(ProgressBar).progress == 100
+        shown = texts(app)
+        assert "A threat was present — you lost 10 health." in shown
+        assert "This site took 6.7 s." in shown
+        await pilot.press("enter")
+        await pilot.press("enter")
+        assert app.answers == [None]
+
+
+async def test_search_wait_pauses_under_dialog_and_pilot_can_skip() -> None:
+    app = PreviewApp(outcome(wait_s=30.0, action=1))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("s")  # participant mode: no skipping
+        assert app.screen.searching
+        screen = app.screen
+        await pilot.press("ctrl+q")
+        assert isinstance(app.screen, WithdrawDialog)
+        before = screen.elapsed
+        await pilot.pause(0.4)
+        assert screen.elapsed - before < 0.06  # the time under the dialog does not count as searching
+        await pilot.press("escape")
+        assert app.screen is screen and screen.searching
+    app = PreviewApp(outcome(wait_s=30.0, action=1, threat_present=True, health_lost=0, health=80), pilot=True)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("s")
+        assert not app.screen.searching
+        assert "A threat was present — you were protected by the armored robot." in texts(app)
+
+
+async def test_trust_rating_needs_a_value_before_done() -> None:
+    rating = steps.TrustRating(H, 15, 40, "How much do you trust the intelligent agent's recommendations?",
+                               "I don't trust it at all", "I trust it completely", 2, 0.786, 1, 1, True, 21.1)
+    app = PreviewApp(rating)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        shown = texts(app)
+        assert "Last site: threat 78.6 % · agent recommended USE · you chose USE · threat present · 21.1 s" in shown
+        assert "I don't trust it at all" in shown and "I trust it completely" in shown
+        done = app.screen.query_one("#done", Button)
+        assert done.disabled
+        await pilot.press("enter")
+        await pilot.click("#done")
+        assert app.answers == []
+        await pilot.press("right", "pageup")
+        assert not done.disabled
+        await pilot.press("enter", "enter")
+        assert app.answers == [60]
+
+
+async def test_preference_slider_practice_tag() -> None:
+    pref = steps.Preference(steps.MissionHeader(1, 3, practice=True), "What matters more to you?",
+                            "Only time matters", "Only health matters", 2)
+    app = PreviewApp(pref)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "Mission 1 of 3   PRACTICE" in texts(app)
+        slider = app.screen.query_one(TrustSlider)
+        dx = slider.content_region.x - slider.region.x
+        await pilot.click(slider, offset=(dx + slider.content_size.width - 1, 0))
+        await pilot.click("#done")
+        assert app.answers == [100]
+
+
+QUESTIONNAIRE = steps.Questionnaire(
+    H, "mdmt", "About the intelligent agent", "Please rate each statement.",
+    (steps.QuestionItem("rel", "The agent was reliable.", "likert", "Strongly disagree", "Strongly agree"),
+     steps.QuestionItem("dep", "I could depend on the agent.", "slider", "Not at all", "Completely"),
+     steps.QuestionItem("pred", "The agent was predictable.", "likert", "Strongly disagree", "Strongly agree")),
+)
+
+
+async def test_questionnaire_requires_every_item_and_times_each() -> None:
+    app = PreviewApp(QUESTIONNAIRE)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        assert isinstance(screen, QuestionnaireScreen)
+        shown = texts(app)
+        assert "Item 1 of 3" in shown and "Item 3 of 3" in shown
+        assert "Please answer items 1, 2 and 3 to continue." in shown
+        cont = screen.query_one("#continue", Button)
+        likerts = list(screen.query(LikertScale))
+        likerts[0].radio_set.focus()
+        await pilot.press("right", "right", "enter")  # 3 on the first item
+        screen.query_one(TrustSlider).focus()
+        await pilot.press("end")
+        assert "Please answer item 3 to continue." in texts(app)
+        assert cont.disabled
+        cont.press()  # disabled: ignored
+        await pilot.pause()
+        assert app.answers == []
+        likerts[1].radio_set.focus()
+        await pilot.press("enter")  # the highlighted first point: 1
+        assert not cont.disabled
+        cont.press()
+        await pilot.pause()
+        assert len(app.answers) == 1
+        answer = app.answers[0]
+        assert {k: v[0] for k, v in answer.items()} == {"rel": 3, "dep": 100, "pred": 1}
+        rts = [answer[k][1] for k in ("rel", "dep", "pred")]
+        assert all(rt >= 0 for rt in rts) and rts == sorted(rts)
+
+
+async def test_text_steps_consent_instructions_break_end() -> None:
+    app = PreviewApp(steps.Instructions(("# One\nfirst page", "# Two\nsecond page")))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "Page 1 of 2" in texts(app)
+        await pilot.press("right")
+        assert "Page 2 of 2" in texts(app)
+        assert app.answers == []
+        await pilot.click("#next")
+        assert app.answers == [None]
+    app = PreviewApp(steps.Consent("# Consent\nYou may stop at any time."))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.click("#decline")
+        await pilot.pause()
+        assert isinstance(app.screen, WithdrawDialog)  # declining goes through the withdraw dialog
+        await pilot.press("escape")
+        await pilot.click("#agree")
+        assert app.answers == [("withdraw", False), True]
+    app = PreviewApp(steps.End("P01-7K", True, "Your answers have been saved."))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "Your participant code: P01-7K" in texts(app)
+        assert "Press Enter to close." in texts(app)
+
+
+async def test_withdraw_dialog_wording_and_safe_default() -> None:
+    app = PreviewApp(SITE)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("ctrl+c")
+        assert isinstance(app.screen, WithdrawDialog)
+        assert WITHDRAW_QUESTION == "Do you want to stop and withdraw? Your answers so far are kept."
+        assert WITHDRAW_QUESTION in texts(app)
+        await pilot.press("ctrl+q")  # a second request does not stack a second dialog
+        assert sum(isinstance(s, WithdrawDialog) for s in app.screen_stack) == 1
+        await pilot.press("y")  # site keys do not reach the screen under the dialog
+        await pilot.press("enter")  # the focused default is "continue the study"
+        assert isinstance(app.screen, SiteScreen)
+        assert app.answers == [("withdraw", False)]
+        await pilot.press("ctrl+q")
+        await pilot.click("#withdraw")
+        assert app.answers[-1] == ("withdraw", True)
+
+
+async def test_small_terminal_guard_and_recovery() -> None:
+    app = PreviewApp(SITE)
+    async with app.run_test(size=(70, 20)) as pilot:
+        await pilot.pause()
+        assert isinstance(app.screen, TooSmallScreen)
+        assert "Please enlarge your terminal window." in texts(app)
+        assert "this window is 70 × 20" in "\n".join(texts(app))
+        await pilot.press("y")
+        assert app.answers == []
+        await pilot.resize_terminal(100, 30)
+        await pilot.pause()
+        assert isinstance(app.screen, SiteScreen)
+        await pilot.resize_terminal(100, 23)
+        await pilot.pause()
+        assert isinstance(app.screen, TooSmallScreen)
+        await pilot.resize_terminal(80, 24)
+        await pilot.pause()
+        assert isinstance(app.screen, SiteScreen)
+        await pilot.press("n")
+        assert app.answers == [0]
+
+
+async def test_pilot_mode_panel_banner_and_toggle() -> None:
+    app = PreviewApp(SITE, pilot=True)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert str(app.screen.query_one("#pilot-banner").content).startswith("PILOT — data goes to sessions/pilot")
+        panel = app.screen.query_one(ResearcherPanel)
+        assert panel.display
+        content = str(panel.render())
+        for part in ["agent: adaptive_learner", "ŵ_h = 0.71", "P(follow) 0.79", "→ USE", "why: Q(use) exceeds Q(no)"]:
+            assert part in content, part
+        await pilot.press("r")
+        assert not panel.display
+        await pilot.press("r")
+        assert panel.display
+
+
+def test_pilot_mode_refuses_real_sessions() -> None:
+    import pytest
+
+    with pytest.raises(ValueError, match="pilot"):
+        TrustGameApp(None, run_mode="real", pilot=True)
+
+
+async def test_entry_screen_validates_the_id() -> None:
+    app = TrustGameApp(None, run_mode="sim")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert isinstance(app.screen, EntryScreen)
+        await pilot.press("P", "space", "1", "enter")
+        assert "not allowed" in str(app.screen.query_one("#entry-error").content)
+        await pilot.press("ctrl+q")  # nothing started yet: leaving is harmless
+    assert app.return_code == 1

@@ -1,0 +1,70 @@
+"""Simulated power through the engine's batch simulator and the analysis' RM-ANOVA (small reps, fast)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from test_analysis_rm_anova import REF
+
+from trustgame.analysis.power import detects_adaptive_effect, power_curve, replicate_seeds
+from trustgame.analysis.rm_anova import rm_anova
+from trustgame.cli import main
+from trustgame.engine.batch import simulate_study_batch
+from trustgame.engine.config import STRATEGIES, ModelConfig
+
+
+def test_detection_rule_needs_omnibus_and_both_post_hocs_in_the_right_direction():
+    # reference data: omnibus p < .001 but NL vs AL p_bonf = .0507 → not detected
+    assert not detects_adaptive_effect(rm_anova(REF, STRATEGIES))
+    strong = REF.copy()
+    strong[:, 2] += 20
+    assert detects_adaptive_effect(rm_anova(strong, STRATEGIES))
+    reversed_ = REF.copy()
+    reversed_[:, 2] -= 60  # AL far *below* the others: significant, but the wrong direction
+    r = rm_anova(reversed_, STRATEGIES)
+    assert r.p < 0.05 and not detects_adaptive_effect(r)
+    assert not detects_adaptive_effect(rm_anova(np.ones((5, 3)), STRATEGIES))  # no variance
+
+
+def test_power_curve_counts_detections_of_the_simulated_studies():
+    calls = []
+    cfg = ModelConfig()
+    res = power_curve(cfg, [4, 8], 3, seed=5, progress=lambda d, t, n: calls.append((d, t, n)))
+    assert calls[-1] == (6, 6, 8) and len(calls) == 6
+    t = res.table
+    assert list(t.columns[:5]) == ["n", "measure", "detected", "reps", "power"]
+    assert len(t) == 2 * 4 and set(t["measure"]) == {"agreements", "mean_trust", "end_trust", "muir"}
+    # recompute n = 8 by hand: same seeds, same simulator, same rule
+    seeds = replicate_seeds(5, 8, 3)
+    for m in ("agreements", "muir"):
+        hits = sum(detects_adaptive_effect(rm_anova(getattr(simulate_study_batch(cfg, 8, seed=s), m), STRATEGIES))
+                   for s in seeds)
+        row = t[(t["n"] == 8) & (t["measure"] == m)].iloc[0]
+        assert row["detected"] == hits and row["power"] == pytest.approx(hits / 3)
+    again = power_curve(cfg, [4, 8], 3, seed=5)
+    pd.testing.assert_frame_equal(t, again.table)
+
+
+def test_power_rejects_bad_sizes():
+    with pytest.raises(ValueError, match="≥ 2"):
+        power_curve(ModelConfig(), [1], 2)
+
+
+def test_power_cli_writes_table_and_curve(tmp_path, capsys):
+    out = tmp_path / "pw"
+    assert main(["power", "--participants", "4,6", "--reps", "2", "--seed", "3", "--human-wh-dist", "beta:2,2",
+                 "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "| Measure | n = 4 | n = 6 |" in captured.out
+    assert "power: 4/4 studies" in captured.err
+    table = pd.read_csv(out / "power.csv")
+    assert sorted(set(table["n"])) == [4, 6] and table["power"].between(0, 1).all()
+    assert (out / "power_curve.png").read_bytes()[:4] == b"\x89PNG"
+    assert "beta:2,2" in (out / "power.md").read_text(encoding="utf-8")
+
+
+def test_power_cli_bad_distribution_is_one_line(tmp_path, capsys):
+    assert main(["power", "--human-wh-dist", "gamma:1", "--reps", "1", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "human-wh-dist" in err and len(err.splitlines()) == 1

@@ -1,0 +1,64 @@
+"""``trustgame power``: simulated power of the study design to detect the adaptive-learner effect."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+HELP = "Simulated power: chance of detecting AL > NL, NAL per measure at each sample size (table + PNG curve)."
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers like 6,12,24 (got {text!r})") from None
+    if not sizes:
+        raise argparse.ArgumentTypeError("give at least one sample size")
+    return sizes
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--participants", type=_sizes, default=[6, 12, 24, 36], metavar="N,N,...",
+                        help="sample sizes to simulate (default: 6,12,24,36)")
+    parser.add_argument("--reps", type=int, default=100, help="simulated studies per sample size (default: 100)")
+    parser.add_argument("--human-wh-dist", default=None, metavar="DIST",
+                        help="true health weights of simulated participants: beta:A,B or uniform:LO,HI")
+    parser.add_argument("--prior", choices=("uniform", "informed"), default="uniform",
+                        help="the agent's prior over the human's weight (default: uniform, as in the AAAI study)")
+    parser.add_argument("--seed", type=int, default=0, help="base seed (default: 0)")
+    parser.add_argument("--study", metavar="FILE.toml", default=None, help="study whose model to simulate (default study if omitted)")
+    parser.add_argument("--out", default="power_out", metavar="DIR",
+                        help="where power.csv, power.md and power_curve.png go (default: ./power_out)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from trustgame.analysis.power import power_curve, power_figure, power_markdown
+    from trustgame.engine.human import parse_wh_dist
+    from trustgame.study.config import load_study
+
+    if args.human_wh_dist:
+        parse_wh_dist(args.human_wh_dist)  # ValueError → one-line message before any work
+    config = load_study(args.study).model
+    start = time.monotonic()
+
+    def progress(done: int, total: int, n: int) -> None:
+        if done == total or done % max(1, total // 50) == 0:
+            eta = (time.monotonic() - start) / done * (total - done)
+            print(f"\rpower: {done}/{total} studies (n = {n}), about {eta:.0f} s left   ", end="", file=sys.stderr, flush=True)
+
+    result = power_curve(config, args.participants, args.reps, seed=args.seed, human_wh_dist=args.human_wh_dist,
+                         prior=args.prior, progress=progress)
+    print(file=sys.stderr)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result.table.to_csv(out / "power.csv", index=False)
+    text = power_markdown(result)
+    (out / "power.md").write_text(text, encoding="utf-8")
+    power_figure(result, out / "power_curve.png")
+    table_start = text.index("| Measure")
+    print(text[table_start:text.index("\n\n", table_start)])
+    print(f"written: {out / 'power.md'}, {out / 'power.csv'}, {out / 'power_curve.png'}", file=sys.stderr)
+    return 0

@@ -57,6 +57,8 @@ class ModelConfig:
     grid_size: int = 21
     robot_wh: float = 0.5
     """w_r of the non-learner and the non-adaptive learner (mean of the uniform prior)."""
+    irl_prior: tuple[float, float] | None = None
+    """Prior over w_h on the grid: None = uniform (the paper), or Beta(a, b) (an informed prior)."""
 
     rating_step: int = 2
     rating_clip: tuple[float, float] = (0.01, 0.99)
@@ -86,6 +88,9 @@ class ModelConfig:
         need(0.0 <= self.gamma <= 1.0, "gamma", "must be in [0, 1]")
         need(isinstance(self.grid_size, int) and self.grid_size >= 2, "grid_size", "must be an integer ≥ 2")
         need(0.0 <= self.robot_wh <= 1.0, "robot_wh", "must be a weight in [0, 1]")
+        if self.irl_prior is not None:
+            need(len(self.irl_prior) == 2 and all(x > 0 for x in self.irl_prior), "irl_prior",
+                 "must be two positive Beta parameters, or absent for a uniform prior")
         need(isinstance(self.rating_step, int) and self.rating_step >= 1 and 100 % self.rating_step == 0,
              "rating_step", "must be a positive integer dividing 100")
         lo, hi = self.rating_clip

@@ -1,0 +1,112 @@
+"""Missions, strategies and simulated participants: determinism, batch = single, direction of effects."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from trustgame.engine import (STRATEGIES, ModelConfig, generate_mission, make_agent, sample_participants,
+                              simulate_single, simulate_study_batch)
+from trustgame.engine.batch import run_missions
+from trustgame.engine.human import HumanBatch, human_uniforms
+
+CFG = ModelConfig()
+
+
+def test_mission_has_exact_threat_count_and_is_reproducible():
+    m = generate_mission(CFG, 7, 2)
+    assert m.threat_present.sum() == 23 and m.n_sites == 40
+    assert m == generate_mission(CFG, 7, 2)
+    assert m != generate_mission(CFG, 7, 3) and m != generate_mission(CFG, 8, 2)
+    assert m.threat_prior == pytest.approx(0.575)
+    # drone readings from Beta(28, 4) / Beta(4, 28): threats read high, empty sites low
+    assert m.drone_threat[m.threat_present].min() > 0.5 > m.drone_threat[~m.threat_present].max()
+    assert type(m).from_dict(m.to_dict()) == m
+
+
+def test_bernoulli_threat_rate_option():
+    cfg = CFG.with_(threats=None, threat_rate=0.7, n_sites=4000)
+    m = generate_mission(cfg, 1, 1)
+    assert m.threat_present.mean() == pytest.approx(0.7, abs=0.03)
+    assert m.threat_prior == pytest.approx(0.7)
+
+
+def test_batch_and_single_participant_simulators_agree_exactly():
+    people = sample_participants(4, seed=11, human_wh_dist="beta:2,2")
+    missions = [generate_mission(CFG, 11, j) for j in (1, 2, 3)]
+    rows = [(p, s, missions[j]) for p in people for j, s in enumerate(STRATEGIES)]
+    humans = HumanBatch(CFG, [p.wh for p, _, _ in rows], np.array([p.trust_params for p, _, _ in rows]),
+                        np.array([human_uniforms(40, 11, p.index, m.position) for p, _, m in rows]))
+    batch = run_missions(CFG, [s for _, s, _ in rows], [m for _, _, m in rows], humans)
+    for r, (p, s, m) in enumerate(rows):
+        single = simulate_single(CFG, s, m, p, seed=11)
+        for field in ("recommendation", "action", "ratings", "health", "time_units", "wh_mean", "trust_estimate",
+                      "q_robot", "q_no_robot", "alpha0", "performance"):
+            assert np.array_equal(getattr(single, field)[0], getattr(batch, field)[r]), (field, r)
+
+
+def test_determinism_for_a_seed():
+    a = simulate_study_batch(CFG, 6, seed=3, human_wh=0.8)
+    b = simulate_study_batch(CFG, 6, seed=3, human_wh=0.8)
+    c = simulate_study_batch(CFG, 6, seed=4, human_wh=0.8)
+    assert np.array_equal(a.agreements, b.agreements) and np.array_equal(a.mean_trust, b.mean_trust)
+    assert not np.array_equal(a.mean_trust, c.mean_trust)
+
+
+def test_non_learner_never_recommends_the_robot_with_w_r_half():
+    people = sample_participants(1, seed=2, human_wh=0.9)
+    for j in (1, 2, 3):
+        run = simulate_single(CFG, "non_learner", generate_mission(CFG, 2, j), people[0], seed=2)
+        assert run.recommendation.sum() == 0
+
+
+def test_direction_of_effects_for_a_health_minded_human():
+    """spec §9: w_h = 0.9, w_r = 0.5 → adaptive > non-adaptive > non-learner in agreements and end trust."""
+    res = simulate_study_batch(CFG, 60, seed=2026, human_wh=0.9)
+    agree = res.agreements.mean(axis=0)
+    end = res.end_trust.mean(axis=0)
+    nl, nal, al = (STRATEGIES.index(s) for s in STRATEGIES)
+    assert agree[al] > agree[nal] + 2 > agree[nl] + 4
+    assert end[al] > end[nal] > end[nl]
+    assert end[al] > 0.65 and end[nl] < 0.5
+    assert res.muir.mean(axis=0)[al] > res.muir.mean(axis=0)[nl] + 20
+
+
+def test_irl_moves_toward_the_true_weight_on_long_runs():
+    cfg = CFG.with_(n_sites=200, threats=115)
+    for wh in (0.9, 0.2):
+        res = simulate_study_batch(cfg, 12, seed=5, human_wh=wh)
+        learned = res.final_wh_mean[:, STRATEGIES.index("non_adaptive_learner")].mean()
+        assert abs(learned - wh) < abs(0.5 - wh) / 2, (wh, learned)
+
+
+def test_aligned_weights_make_strategies_alike_and_informed_prior_removes_the_advantage():
+    # w_r = 0.8 close to w_h = 0.9: the adaptive learner starts at ŵ = 0.5 and is no better
+    res = simulate_study_batch(CFG.with_(robot_wh=0.8), 30, seed=8, human_wh=0.9)
+    agree = res.agreements.mean(axis=0)
+    assert agree[2] <= agree[1] + 1.0
+    inf = simulate_study_batch(CFG, 30, seed=8, human_wh=0.9, prior="informed")
+    spread = np.ptp(inf.agreements.mean(axis=0))
+    uni = simulate_study_batch(CFG, 30, seed=8, human_wh=0.9)
+    assert spread < np.ptp(uni.agreements.mean(axis=0)) / 2
+
+
+def test_agent_protocol_order_is_enforced():
+    agent = make_agent("non_adaptive_learner", CFG)
+    with pytest.raises(RuntimeError):
+        agent.recommend(0.5)  # no initial rating yet
+    agent.observe_rating(60)
+    b = agent.recommend(0.8)
+    assert b.site == 1 and len(b.posterior) == 21 and sum(b.posterior) == pytest.approx(1.0)
+    with pytest.raises(RuntimeError):
+        agent.observe_rating(50)  # outcome first
+    agent.observe_outcome(0.8, b.recommendation, 1, True)
+    agent.observe_rating(62)
+    assert agent.site == 2
+
+
+def test_engine_imports_no_ui_or_io_framework():
+    code = "import sys, trustgame.engine; bad = [m for m in ('textual', 'pandas', 'rich') if m in sys.modules]; print(bad)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[]"

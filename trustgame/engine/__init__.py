@@ -1,0 +1,20 @@
+"""The trust-aware MDP engine: pure, deterministic given a seed, no I/O and no Textual.
+
+See ``../shared/spec/model.md``; each module cites the section it implements:
+``config`` (constants), ``rewards`` (§2), ``trust`` (§3), ``behavior`` (§4), ``irl`` (§5),
+``planner`` (§6), ``agents`` (§7), ``mission`` (§1), ``human`` (§8), ``batch`` (vectorised simulation).
+"""
+
+from trustgame.engine.agents import (AdaptiveLearner, Agent, AgentBatch, Belief, NonAdaptiveLearner, NonLearner,
+                                     make_agent)
+from trustgame.engine.batch import MissionRun, run_missions, simulate_single, simulate_study_batch
+from trustgame.engine.config import STRATEGIES, ModelConfig, TrustBounds
+from trustgame.engine.human import Participant, SimulatedParticipant, sample_participants, simulate_questionnaire
+from trustgame.engine.mission import Mission, generate_mission
+
+__all__ = [
+    "STRATEGIES", "ModelConfig", "TrustBounds", "Mission", "generate_mission", "Agent", "AgentBatch", "Belief",
+    "NonLearner", "NonAdaptiveLearner", "AdaptiveLearner", "make_agent", "Participant", "SimulatedParticipant",
+    "sample_participants", "simulate_questionnaire", "MissionRun", "run_missions", "simulate_single",
+    "simulate_study_batch",
+]

@@ -1,0 +1,236 @@
+"""Vectorised batch simulation: many simulated participants × missions advanced in lock-step.
+
+This is what makes power analysis and big pilot sweeps practical. ``run_missions`` plays R rows (each a
+(participant, mission) pair, strategies may differ by row) through one mission; ``simulate_single`` plays
+one row through the single-participant ``Agent``/``SimulatedParticipant`` objects the Protocol uses, and
+gives identical results (tested). ``simulate_study_batch`` runs whole simulated studies.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, fields
+from typing import Sequence
+
+import numpy as np
+
+from trustgame.engine.agents import AgentBatch, make_agent
+from trustgame.engine.config import STRATEGIES, ModelConfig
+from trustgame.engine.human import (HumanBatch, Participant, SimulatedParticipant, human_uniforms, parse_wh_dist,
+                                    questionnaire_rng, sample_participants, simulate_questionnaire)
+from trustgame.engine.mission import Mission, generate_mission
+
+MUIR_ITEMS = 9
+RELIANCE_ITEMS = 6
+
+
+@dataclass
+class MissionRun:
+    """Per-row trajectories of one mission. (R, N) arrays unless noted; ratings/health/time are (R, N+1)."""
+
+    strategy: tuple[str, ...]
+    threat_present: np.ndarray
+    drone_threat: np.ndarray
+    recommendation: np.ndarray
+    action: np.ndarray
+    ratings: np.ndarray  # 0..100, column 0 is the initial rating t₀
+    health: np.ndarray
+    time_units: np.ndarray
+    wh_mean: np.ndarray
+    trust_estimate: np.ndarray
+    p_follow: np.ndarray
+    q_no_robot: np.ndarray
+    q_robot: np.ndarray
+    alpha0: np.ndarray
+    beta0: np.ndarray
+    ws: np.ndarray
+    wf: np.ndarray
+    performance: np.ndarray
+    final_wh_mean: np.ndarray  # (R,) after the last update
+
+    @property
+    def agreements(self) -> np.ndarray:
+        return (self.recommendation == self.action).sum(axis=1)
+
+    @property
+    def mean_trust(self) -> np.ndarray:
+        """Average trust over the sites' ratings t₁..t_N (0..1)."""
+        return self.ratings[:, 1:].mean(axis=1) / 100.0
+
+    @property
+    def end_trust(self) -> np.ndarray:
+        return self.ratings[:, -1] / 100.0
+
+
+_BELIEF_FIELDS = ("wh_mean", "trust_estimate", "p_follow", "q_no_robot", "q_robot", "alpha0", "beta0", "ws", "wf")
+
+
+def _empty_run(strategies: Sequence[str], missions: Sequence[Mission], n: int) -> MissionRun:
+    r = len(strategies)
+    z = lambda dtype=float: np.zeros((r, n), dtype)  # noqa: E731
+    return MissionRun(
+        strategy=tuple(strategies),
+        threat_present=np.stack([m.threat_present for m in missions]),
+        drone_threat=np.stack([m.drone_threat for m in missions]),
+        recommendation=z(np.int8), action=z(np.int8), ratings=np.zeros((r, n + 1), int),
+        health=np.zeros((r, n + 1)), time_units=np.zeros((r, n + 1)),
+        **{f: z() for f in _BELIEF_FIELDS}, performance=z(np.int8), final_wh_mean=np.zeros(r),
+    )
+
+
+def _apply_outcome(config: ModelConfig, health: np.ndarray, time: np.ndarray, threat: np.ndarray, action: np.ndarray):
+    """Health lost for an unprotected threat (floored at 0), time spent for each use of the robot."""
+    hit = threat & (action == 0)
+    return np.maximum(health - config.health_penalty * hit, 0.0), time + config.time_penalty * action
+
+
+def run_missions(config: ModelConfig, strategies: Sequence[str], missions: Sequence[Mission],
+                 humans: HumanBatch) -> MissionRun:
+    """Play every row through its mission in lock-step (one numpy pass per site for all rows)."""
+    n = config.n_sites
+    run = _empty_run(strategies, missions, n)
+    agents = AgentBatch(config, strategies)
+    r0 = humans.initial_rating()
+    run.ratings[:, 0] = r0
+    agents.observe_rating(r0)
+    health = np.full(len(strategies), config.health_start)
+    time = np.zeros(len(strategies))
+    run.health[:, 0], run.time_units[:, 0] = health, time
+    for i in range(n):
+        d = run.drone_threat[:, i]
+        b = agents.recommend(d)
+        rec = b.recommendation
+        act = humans.choose(d, rec)
+        threat = run.threat_present[:, i]
+        health, time = _apply_outcome(config, health, time, threat, act)
+        run.performance[:, i] = agents.observe_outcome(d, rec, act, threat)
+        rating = humans.observe_and_rate(threat, rec)
+        agents.observe_rating(rating)
+        run.recommendation[:, i], run.action[:, i], run.ratings[:, i + 1] = rec, act, rating
+        run.health[:, i + 1], run.time_units[:, i + 1] = health, time
+        for f in _BELIEF_FIELDS:
+            getattr(run, f)[:, i] = getattr(b, f)
+    run.final_wh_mean[:] = agents.wh_estimate()
+    return run
+
+
+def simulate_single(config: ModelConfig, strategy: str, mission: Mission, participant: Participant,
+                    seed: int) -> MissionRun:
+    """One participant, one mission, through the single-participant objects (the Protocol's path)."""
+    n = config.n_sites
+    run = _empty_run([strategy], [mission], n)
+    agent = make_agent(strategy, config)
+    human = SimulatedParticipant(config, participant, seed=seed, position=mission.position)
+    r = human.initial_rating()
+    run.ratings[0, 0] = r
+    agent.observe_rating(r)
+    health, time = np.array([config.health_start]), np.zeros(1)
+    run.health[0, 0] = health[0]
+    for i in range(n):
+        d = float(mission.drone_threat[i])
+        belief = agent.recommend(d)
+        act = human.choose(d, belief.recommendation)
+        threat = bool(mission.threat_present[i])
+        health, time = _apply_outcome(config, health, time, np.array([threat]), np.array([act]))
+        run.performance[0, i] = agent.observe_outcome(d, belief.recommendation, act, threat)
+        rating = human.rate(threat, belief.recommendation)
+        agent.observe_rating(rating)
+        run.recommendation[0, i], run.action[0, i], run.ratings[0, i + 1] = belief.recommendation, act, rating
+        run.health[0, i + 1], run.time_units[0, i + 1] = health[0], time[0]
+        for f in _BELIEF_FIELDS:
+            getattr(run, f)[0, i] = getattr(belief, f)
+    run.final_wh_mean[0] = agent.wh_mean
+    return run
+
+
+def informed_config(config: ModelConfig, human_wh: float | None, human_wh_dist: str | None) -> ModelConfig:
+    """An informed prior: the IRL prior matches the population's w_h and w_r is its mean (HRI 2024 Exp. 1)."""
+    if human_wh_dist:
+        kind, a, b = parse_wh_dist(human_wh_dist)
+        if kind == "uniform":  # moment-matched Beta
+            mean, var = (a + b) / 2, (b - a) ** 2 / 12
+            conc = max(mean * (1 - mean) / max(var, 1e-6) - 1, 2.0)
+            a, b = mean * conc, (1 - mean) * conc
+    else:
+        w = min(max(0.9 if human_wh is None else human_wh, 0.05), 0.95)
+        a, b = 20 * w, 20 * (1 - w)
+    return config.with_(irl_prior=(float(a), float(b)), robot_wh=float(a / (a + b)))
+
+
+@dataclass
+class StudyBatchResult:
+    """Per participant × strategy outcomes; (P, 3) arrays have columns in ``STRATEGIES`` order."""
+
+    human_wh: np.ndarray  # (P,)
+    order_index: np.ndarray  # (P,)
+    agreements: np.ndarray
+    mean_trust: np.ndarray
+    end_trust: np.ndarray
+    final_health: np.ndarray
+    time_spent: np.ndarray
+    muir: np.ndarray  # simulated questionnaire score, 0..100
+    reliance: np.ndarray  # simulated questionnaire score, 1..7
+    final_wh_mean: np.ndarray
+
+    def summary(self) -> dict[str, dict[str, float]]:
+        """Mean of each measure per strategy."""
+        out: dict[str, dict[str, float]] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v.ndim == 2:
+                out[f.name] = {s: float(v[:, j].mean()) for j, s in enumerate(STRATEGIES)}
+        return out
+
+
+def default_orders() -> list[tuple[str, ...]]:
+    """Every order of the three strategies, each once (for 3 conditions a Williams design uses all 6)."""
+    return list(itertools.permutations(STRATEGIES))
+
+
+def simulate_study_batch(config: ModelConfig, n_participants: int, *, seed: int, human_wh: float | None = None,
+                         human_wh_dist: str | None = None, prior: str = "uniform",
+                         orders: Sequence[Sequence[str]] | None = None, jitter: float = 0.0) -> StudyBatchResult:
+    """Simulate a whole within-subject study: P participants × 3 missions in one lock-step batch.
+
+    Participant p gets order ``orders[p % len(orders)]``; the mission at position j is
+    ``generate_mission(config, seed, j)`` for everyone, as in a real study with one seed.
+    """
+    if prior not in ("uniform", "informed"):
+        raise ValueError(f"prior: must be 'uniform' or 'informed' (got {prior!r})")
+    if prior == "informed":
+        config = informed_config(config, human_wh, human_wh_dist)
+    orders = [tuple(o) for o in (orders or default_orders())]
+    people = sample_participants(n_participants, seed=seed, human_wh=human_wh, human_wh_dist=human_wh_dist, jitter=jitter)
+    n_pos = len(orders[0])
+    missions = [generate_mission(config, seed, j + 1) for j in range(n_pos)]
+    rows_strategy, rows_mission, wh, params, uni = [], [], [], [], []
+    for p in people:
+        order = orders[p.index % len(orders)]
+        for j, strategy in enumerate(order):
+            rows_strategy.append(strategy)
+            rows_mission.append(missions[j])
+            wh.append(p.wh)
+            params.append(p.trust_params)
+            uni.append(human_uniforms(config.n_sites, seed, p.index, j + 1))
+    humans = HumanBatch(config, wh, np.asarray(params), np.asarray(uni))
+    run = run_missions(config, rows_strategy, rows_mission, humans)
+
+    P = len(people)
+    col = {s: i for i, s in enumerate(STRATEGIES)}
+    out = {k: np.zeros((P, len(STRATEGIES))) for k in
+           ("agreements", "mean_trust", "end_trust", "final_health", "time_spent", "muir", "reliance", "final_wh_mean")}
+    agreements, mean_t, end_t = run.agreements, run.mean_trust, run.end_trust
+    for r, strategy in enumerate(rows_strategy):
+        p, j = divmod(r, n_pos)
+        c = col[strategy]
+        out["agreements"][p, c] = agreements[r]
+        out["mean_trust"][p, c] = mean_t[r]
+        out["end_trust"][p, c] = end_t[r]
+        out["final_health"][p, c] = run.health[r, -1]
+        out["time_spent"][p, c] = run.time_units[r, -1]
+        out["final_wh_mean"][p, c] = run.final_wh_mean[r]
+        rng = questionnaire_rng(seed, p, j + 1)
+        out["muir"][p, c] = np.mean(simulate_questionnaire(rng, end_t[r], ["slider"] * MUIR_ITEMS))
+        out["reliance"][p, c] = np.mean(simulate_questionnaire(rng, end_t[r], ["likert"] * RELIANCE_ITEMS))
+    return StudyBatchResult(human_wh=np.array([p.wh for p in people]),
+                            order_index=np.array([p.index % len(orders) for p in people]), **out)

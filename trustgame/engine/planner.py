@@ -1,0 +1,110 @@
+"""Finite-horizon value iteration over predicted successes (spec §6), batched over rows.
+
+State (stage s = 0..M−1, k = predicted successes in the s planned steps). Trust at (s, k) is the Beta
+mean τ(s, k) = (α' + k·w_s) / (α' + k·w_s + β' + (s − k)·w_f). Threat level d_i at stage 0, d̄ after.
+
+Q(s, k, r) = −w_r·hl·d·P₀(r) − (1 − w_r)·tc·P₁(r) + γ·(g_r·V(s+1, k+1) + (1 − g_r)·V(s+1, k)).
+Because P₀, P₁ are affine in τ, the immediate reward is base + τ·δ_r with
+base = −c_h·q₀ − c_t·q₁, δ₀ = q₁·(c_t − c_h), δ₁ = q₀·(c_h − c_t), c_h = w_r·hl·d, c_t = (1 − w_r)·tc.
+The backward pass loops over stages (M steps) and is vectorised over k and rows: O(M²) work per row.
+With one site left Q(1) − Q(0) = τ·(c_h − c_t), i.e. the myopic rule (tested).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from trustgame.engine.behavior import q_no_robot
+
+
+_TAU_CELLS = 4_000_000
+"""Largest R·M² for which τ is precomputed for all cells (≈ 32 MB)."""
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Per row: the recommendation and the two root Q-values (Q(0, 0, 0), Q(0, 0, 1))."""
+
+    recommendation: np.ndarray  # int8 (R,)
+    q_no_robot: np.ndarray  # (R,)
+    q_robot: np.ndarray  # (R,)
+
+
+def _success_probs(w_hat: np.ndarray, d: np.ndarray, hl: float, tc: float) -> tuple[np.ndarray, np.ndarray]:
+    """g₀, g₁: probability that recommending r counts as a success under ŵ (spec §6, strict inequalities)."""
+    health, time = w_hat * hl, (1.0 - w_hat) * tc
+    g1 = d * (health > time)
+    g0 = d * (health < time) + (1.0 - d) * (time > 0)
+    return g0, g1
+
+
+def _immediate(w_r, w_hat, d, kappa, hl, tc):
+    """(base, δ₀, δ₁) of the immediate expected reward base + τ·δ_r."""
+    q0 = q_no_robot(w_hat, d, kappa, hl, tc)
+    q1 = 1.0 - q0
+    c_h, c_t = w_r * hl * d, (1.0 - w_r) * tc
+    return -c_h * q0 - c_t * q1, q1 * (c_t - c_h), q0 * (c_h - c_t)
+
+
+def plan(*, sites_left: int, alpha: np.ndarray, beta: np.ndarray, ws: np.ndarray, wf: np.ndarray,
+         w_hat: np.ndarray, w_r: np.ndarray, d: np.ndarray, d_bar: np.ndarray | float,
+         kappa: float, gamma: float, hl: float, tc: float) -> PlanResult:
+    """Solve the M = ``sites_left`` horizon MDP for every row and return the root decision.
+
+    ``alpha``/``beta`` are α' = α̂₀ + ŵ_s·n̂_s and β' = β̂₀ + ŵ_f·n̂_f; all array arguments have shape (R,).
+    Recommend 1 iff Q(0, 0, 1) > Q(0, 0, 0) (ties → 0).
+    """
+    m = int(sites_left)
+    if m < 1:
+        raise ValueError(f"sites_left: must be ≥ 1 (got {sites_left!r})")
+    alpha, beta, ws, wf, w_hat, w_r, d = (np.asarray(x, float) for x in (alpha, beta, ws, wf, w_hat, w_r, d))
+    d_bar = np.broadcast_to(np.asarray(d_bar, float), alpha.shape)
+
+    # Stages 1..M−1 share d̄, so their reward coefficients and success probabilities are per-row constants.
+    rows = alpha.shape[0]
+    v = np.zeros((rows, m + 1))  # V(s, k) for the stage being solved; starts as V(M, ·) = 0
+    if m > 1:
+        base, dl0, dl1 = (x[:, None] for x in _immediate(w_r, w_hat, d_bar, kappa, hl, tc))
+        g0, g1 = (gamma * x[:, None] for x in _success_probs(w_hat, d_bar, hl, tc))
+        k = np.arange(m, dtype=float)
+        num = alpha[:, None] + k * ws[:, None]  # α' + k·w_s
+        den = (alpha + beta)[:, None] + k * (ws - wf)[:, None]  # α' + β' + k·(w_s − w_f); + s·w_f per stage
+        s_wf = k * wf[:, None]
+        # τ for every (s, k) at once when it fits in memory; else per stage. Same IEEE operations either
+        # way, so the result does not depend on the batch size.
+        tau_all = None
+        if rows * m * m <= _TAU_CELLS:
+            with np.errstate(divide="ignore", invalid="ignore"):  # cells k > s are never read
+                tau_all = num[:, None, :] / (den[:, None, :] + s_wf[:, :, None])
+        tau = np.empty((rows, m))
+        diff = np.empty((rows, m))
+        x0 = np.empty((rows, m))
+        x1 = np.empty((rows, m))
+        for s in range(m - 1, 0, -1):
+            n = s + 1
+            dv, a, b = diff[:, :n], x0[:, :n], x1[:, :n]
+            if tau_all is None:
+                t = tau[:, :n]
+                np.add(den[:, :n], s_wf[:, s : s + 1], out=t)
+                np.divide(num[:, :n], t, out=t)
+            else:
+                t = tau_all[:, s, :n]
+            lo = v[:, :n]
+            np.subtract(v[:, 1 : n + 1], lo, out=dv)
+            np.multiply(t, dl0, out=a)
+            np.multiply(t, dl1, out=b)
+            a += g0 * dv
+            b += g1 * dv
+            np.maximum(a, b, out=a)
+            lo *= gamma  # V(s, k) = base + γ·V(s+1, k) + max_r(τ·δ_r + γ·g_r·ΔV), written in place
+            lo += base
+            lo += a
+    base0, dl0, dl1 = _immediate(w_r, w_hat, d, kappa, hl, tc)
+    g0, g1 = _success_probs(w_hat, d, hl, tc)
+    tau0 = alpha / (alpha + beta)
+    lo, diff = v[:, 0], v[:, 1] - v[:, 0]
+    q0 = base0 + tau0 * dl0 + gamma * (lo + g0 * diff)
+    q1 = base0 + tau0 * dl1 + gamma * (lo + g1 * diff)
+    return PlanResult((q1 > q0).astype(np.int8), q0, q1)

@@ -40,7 +40,7 @@ async def test_site_screen_states_everything_plainly() -> None:
         await pilot.pause()
         shown = "\n".join(texts(app))
         for part in ["Mission 2 of 3", "Site 15 / 40", "Time 06:42", "80 / 100", "78.6 %",
-                     "with armored robot  21.1 s", "without  6.7 s",
+                     "with armored robot  21.1 s", "without  6.7 s", "78.6 %",
                      "The intelligent agent recommends: USE the armored robot"]:
             assert part in shown, part
         assert not app.screen.query(ResearcherPanel)  # participant mode: no agent internals at all

@@ -169,6 +169,6 @@ def test_helpers_for_panel_entry_and_questionnaire() -> None:
     text = panel_text({"wh_mean": 0.71, "posterior": [0.0, 1.0], "grid": [0.0, 1.0], "trust_estimate": 0.58,
                        "last_rating": 0.62, "alpha0": 41, "beta0": 30, "ws": 18, "wf": 26, "p_follow": 0.79,
                        "q_robot": -3.1, "q_no_robot": -4.6, "reason": "higher Q"}, "adaptive_learner", 1).plain
-    for part in ["agent: adaptive_learner", "ŵ_h = 0.71", "estimate 0.58", "last rating 0.62",
-                 "α₀ 41.0", "P(follow) 0.79", "Q(use) -3.10", "Q(no) -4.60", "→ USE", "why: higher Q"]:
+    for part in ["agent: adaptive_learner", "ŵ_h = 0.71", "estimate 0.58 · rated 0.62",
+                 "α₀ 41  β₀ 30  w_s 18  w_f 26", "P(follow) 0.79", "Q(use) -3.10  Q(no) -4.60", "→ USE", "why: higher Q"]:
         assert part in text, part

@@ -39,8 +39,8 @@ class SiteScreen(StepScreen):
             yield Label(f"Drone scan of site {s.site}", classes="section")
             yield Label(self.threat_text(), id="threat")
             yield Label(
-                f"Estimated search time    with armored robot  {seconds(s.search_s_robot)}"
-                f"    without  {seconds(s.search_s_no_robot)}",
+                f"Estimated search time:   with armored robot  {seconds(s.search_s_robot)}"
+                f"   ·   without  {seconds(s.search_s_no_robot)}",
                 id="search-times",
             )
             yield Label(recommendation_sentence(s.recommendation), id="recommendation",

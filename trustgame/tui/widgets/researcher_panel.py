@@ -47,16 +47,16 @@ def panel_text(belief: Mapping[str, Any], strategy: str, recommendation: int | N
             mode_w = grid[max(range(len(posterior)), key=posterior.__getitem__)]
             text.append(f"mode w_h = {mode_w:.2f}   ")
     text.append(f"ŵ_h = {_num(belief, 'wh_mean')}\n", style="bold")
-    text.append(f"trust: estimate {_num(belief, 'trust_estimate')}   last rating {_num(belief, 'last_rating')}\n")
+    text.append(f"trust: estimate {_num(belief, 'trust_estimate')} · rated {_num(belief, 'last_rating')}\n")
     if estimates:
         text.append("est.   " + block_bars(list(estimates)[-28:], top=1.0) + "\n", style="green")
         text.append("rated  " + block_bars(list(ratings)[-28:], top=1.0) + "\n", style="yellow")
     text.append(
-        f"θ̂ = (α₀ {_num(belief, 'alpha0', '.1f')}, β₀ {_num(belief, 'beta0', '.1f')}, "
-        f"w_s {_num(belief, 'ws', '.1f')}, w_f {_num(belief, 'wf', '.1f')})\n"
+        f"θ̂: α₀ {_num(belief, 'alpha0', '.3g')}  β₀ {_num(belief, 'beta0', '.3g')}  "
+        f"w_s {_num(belief, 'ws', '.3g')}  w_f {_num(belief, 'wf', '.3g')}\n"
     )
     text.append(f"P(follow) {_num(belief, 'p_follow')}\n")
-    text.append(f"Q(use) {_num(belief, 'q_robot')}   Q(no) {_num(belief, 'q_no_robot')}")
+    text.append(f"Q(use) {_num(belief, 'q_robot')}  Q(no) {_num(belief, 'q_no_robot')}")
     if recommendation is not None:
         text.append(f"   → {choice_word(recommendation)}", style="bold")
     text.append("\n")

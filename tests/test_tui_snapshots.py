@@ -1,0 +1,34 @@
+"""Visual snapshots of key screens at 100×30 (accept changes with ``pytest --snapshot-update``)."""
+
+from __future__ import annotations
+
+from test_tui_screens import QUESTIONNAIRE, SITE, outcome
+
+from trustgame.study import steps
+from trustgame.tui.preview import PreviewApp
+
+SIZE = (100, 30)
+
+RATING = steps.TrustRating(steps.MissionHeader(2, 3), 15, 40,
+                           "How much do you trust the intelligent agent's recommendations?",
+                           "I don't trust it at all", "I trust it completely", 2, 0.786, 1, 1, True, 21.1)
+
+
+def test_snapshot_site(snap_compare) -> None:
+    assert snap_compare(PreviewApp(SITE), terminal_size=SIZE)
+
+
+def test_snapshot_site_pilot_panel(snap_compare) -> None:
+    assert snap_compare(PreviewApp(SITE, pilot=True), terminal_size=SIZE)
+
+
+def test_snapshot_trust_rating_answered(snap_compare) -> None:
+    assert snap_compare(PreviewApp(RATING), press=["right", "pageup"], terminal_size=SIZE)
+
+
+def test_snapshot_outcome(snap_compare) -> None:
+    assert snap_compare(PreviewApp(outcome()), terminal_size=SIZE)
+
+
+def test_snapshot_questionnaire(snap_compare) -> None:
+    assert snap_compare(PreviewApp(QUESTIONNAIRE), terminal_size=SIZE)

@@ -53,3 +53,24 @@ def test_missing_file_exit_2(capsys, tmp_path):
 def test_unreadable_file_exit_2(capsys, tmp_path):
     assert main(["check", str(tmp_path)]) == 2  # a folder is not a readable study file
     assert "not a study file" in capsys.readouterr().err
+
+
+def test_sessions_table(capsys, tmp_path):
+    from trustgame.study.config import load_study
+    from trustgame.study.recorder import SessionRecorder
+
+    study = load_study()
+    rec = SessionRecorder.create(tmp_path, "real", "P07", study.session_info(4))
+    SessionRecorder.create(tmp_path, "sim", "bot1", study.session_info(0)).update_session(status="completed")
+    row = dict.fromkeys(__import__("trustgame.study.schema", fromlist=["x"]).TRIAL_COLUMNS, 0)
+    for site in (1, 2, 3):
+        rec.append_trial(row | {"site": site})
+    assert main(["sessions", "--dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    line = next(l for l in out.splitlines() if "P07" in l)
+    assert line.split()[:3] == ["real", "P07", "in_progress"] and " 4 " in line
+    assert "0/3 missions, 3/120 sites" in line and rec.session_id in line
+    assert "bot1" in out and "2 sessions: 1 completed, 1 in_progress" in out
+    assert main(["sessions", "--dir", str(tmp_path), "--mode", "sim"]) == 0
+    assert "P07" not in capsys.readouterr().out
+    assert main(["sessions", "--dir", str(tmp_path / "none")]) == 2

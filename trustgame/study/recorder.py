@@ -14,6 +14,7 @@ import json
 import os
 import platform
 import secrets
+import shutil
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -161,11 +162,15 @@ class SessionRecorder:
             "versions": software_versions(),
             **json.loads(dumps(session_info)),
         }
-        write_json_atomic(path / CODEBOOK_FILE, schema.codebook())
-        for name, columns in schema.CSV_FILES.items():
-            append_text(path / name, _csv_line(list(columns)))
-        append_text(path / EVENTS_FILE, "")
-        write_json_atomic(path / SESSION_FILE, info)  # last: a folder with session.json is complete
+        try:
+            write_json_atomic(path / CODEBOOK_FILE, schema.codebook())
+            for name, columns in schema.CSV_FILES.items():
+                append_text(path / name, _csv_line(list(columns)))
+            append_text(path / EVENTS_FILE, "")
+            write_json_atomic(path / SESSION_FILE, info)  # last: a folder with session.json is complete
+        except StorageError:
+            shutil.rmtree(path, ignore_errors=True)  # our own half-made folder; nothing was recorded yet
+            raise
         return cls(path, info)
 
     @classmethod

@@ -50,8 +50,8 @@ def check_writable(folder: Path, min_free: int = MIN_FREE_BYTES) -> None:
         raise StorageError(f"{base} is not writable; choose a sessions folder you can write to")
     free = shutil.disk_usage(base).free
     if free < min_free:
-        raise StorageError(f"only {free / 1e6:.1f} MB free on the disk holding {base}; at least "
-                           f"{min_free / 1e6:.0f} MB are needed to start a session safely")
+        raise StorageError(f"only {free / 2**20:.1f} MiB free on the disk holding {base}; at least "
+                           f"{min_free / 2**20:.0f} MiB are needed to start a session safely")
 
 
 def fsync_dir(folder: Path) -> None:

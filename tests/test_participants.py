@@ -1,0 +1,84 @@
+"""Participant IDs are safe folder-name parts; a participant cannot be run twice at once."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import socket
+
+import pytest
+
+from trustgame.study.participants import (
+    SessionLocked,
+    lock_path,
+    participant_lock,
+    validate_participant_id,
+)
+
+
+@pytest.mark.parametrize("pid", ["P01", "a", "lab-3_007", "X" * 32])
+def test_allowed_ids(pid):
+    assert validate_participant_id(pid) == pid
+
+
+@pytest.mark.parametrize("bad", ["../x", "", "X" * 33, "P 01", " P01", "Pä01", "P01\n", "a/b", "..", "Ｐ01", "P.1"])
+def test_refused_ids_say_what_is_allowed(bad):
+    with pytest.raises(ValueError, match=r"1 to 32 characters, each an ASCII letter, digit, '_' or '-'"):
+        validate_participant_id(bad)
+
+
+def test_second_acquire_refused_and_released_on_exit(tmp_path):
+    with participant_lock(tmp_path, "real", "P01") as lock:
+        assert lock.taken_over is None
+        info = json.loads(lock.path.read_text())
+        assert info["pid"] == os.getpid() and info["host"] == socket.gethostname() and info["time_utc"]
+        with pytest.raises(SessionLocked, match="already running"):
+            with participant_lock(tmp_path, "real", "P01"):
+                pass
+        with participant_lock(tmp_path, "pilot", "P01"):  # other run mode: separate
+            pass
+        with participant_lock(tmp_path, "real", "P02"):  # other participant: separate
+            pass
+    assert not lock.path.exists()
+    with participant_lock(tmp_path, "real", "P01"):  # free again
+        pass
+
+
+def _dead_pid() -> int:
+    proc = mp.get_context("fork").Process(target=os._exit, args=(0,))
+    proc.start()
+    proc.join()
+    return proc.pid
+
+
+def test_stale_lock_of_dead_pid_is_taken_over(tmp_path, caplog):
+    path = lock_path(tmp_path, "real", "P01")
+    path.parent.mkdir(parents=True)
+    stale = {"pid": _dead_pid(), "host": socket.gethostname(), "time_utc": "2026-01-01T00:00:00Z"}
+    path.write_text(json.dumps(stale))
+    with participant_lock(tmp_path, "real", "P01") as lock:
+        assert lock.taken_over == stale
+        assert "stale lock" in lock.notice and str(stale["pid"]) in lock.notice
+        assert json.loads(path.read_text())["pid"] == os.getpid()
+    assert "stale lock" in caplog.text
+    assert not path.exists()
+
+
+def test_live_lock_of_other_process_refused(tmp_path):
+    path = lock_path(tmp_path, "real", "P01")
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"pid": os.getppid(), "host": socket.gethostname(), "time_utc": "t"}))
+    with pytest.raises(SessionLocked, match=str(os.getppid())):
+        with participant_lock(tmp_path, "real", "P01"):
+            pass
+    assert path.exists()  # someone else's lock is never removed
+
+
+def test_lock_refuses_bad_id_and_mode(tmp_path):
+    with pytest.raises(ValueError):
+        with participant_lock(tmp_path, "real", "../x"):
+            pass
+    with pytest.raises(ValueError, match="real, pilot, sim"):
+        with participant_lock(tmp_path, "demo", "P01"):
+            pass

@@ -18,7 +18,7 @@ import json
 import tomllib
 import types
 import typing
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -66,7 +66,8 @@ class Texts:
     instructions: tuple[str, ...]
     break_text: str
     end: str
-    sources: dict[str, Any]
+    sources: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+    """Where each text came from: provenance, not content (not compared, not hashed)."""
 
 
 @dataclass(frozen=True)

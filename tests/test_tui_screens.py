@@ -280,3 +280,14 @@ async def test_entry_screen_validates_the_id() -> None:
         assert "not allowed" in str(app.screen.query_one("#entry-error").content)
         await pilot.press("ctrl+q")  # nothing started yet: leaving is harmless
     assert app.return_code == 1
+
+
+async def test_signal_exits_cleanly_without_a_session() -> None:
+    import signal
+
+    app = PreviewApp(SITE)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        app.handle_signal(signal.SIGHUP)
+        await pilot.pause()
+    assert app.return_code == 128 + signal.SIGHUP

@@ -83,6 +83,11 @@ class SiteScreen(StepScreen):
                 button.disabled = True
         return accepted
 
+    def answer_rejected(self, reason: str) -> None:
+        super().answer_rejected(reason)
+        for button in self.query(Button):
+            button.disabled = False
+
     @on(Button.Pressed, "#yes")
     def pressed_yes(self) -> None:
         self.choose(1)

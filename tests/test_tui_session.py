@@ -1,0 +1,128 @@
+"""Whole sessions through the real Protocol, played by keyboard in the App, checked on the files written."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+from pathlib import Path
+
+from textual.widgets import Button, RadioSet
+
+from trustgame.study import steps
+from trustgame.tui.app import make_app
+from trustgame.tui.screens import WithdrawDialog
+from trustgame.tui.screens.text_steps import EndScreen
+from trustgame.tui.widgets import TrustSlider
+
+N_SITES = 3
+
+
+def tiny_study():
+    """The default study with 3 sites per mission and no real waiting."""
+    from trustgame.study.config import load_study
+
+    study = load_study()
+    model = study.model
+    threats = getattr(model, "threats", None)
+    model = dataclasses.replace(model, n_sites=N_SITES,
+                                **({"threats": min(threats, 1)} if isinstance(threats, int) else {}))
+    return dataclasses.replace(study, model=model, timing=dataclasses.replace(study.timing, time_scale=0.0))
+
+
+async def play_step(pilot, app) -> None:
+    """Answer whatever step is on screen the way a participant would, with keys."""
+    screen = app.screen
+    step = app.protocol.step
+    if isinstance(step, steps.Consent):
+        screen.query_one("#agree", Button).focus()
+        await pilot.press("enter")
+    elif isinstance(step, steps.Instructions):
+        await pilot.press(*["right"] * len(step.pages))
+    elif isinstance(step, (steps.Preference, steps.InitialTrust, steps.TrustRating)):
+        await pilot.press("right", "right", "enter")
+    elif isinstance(step, steps.Site):
+        await pilot.press("y" if step.recommendation == 1 else "n")
+    elif isinstance(step, (steps.Outcome, steps.Break)):
+        await pilot.press("enter")
+    elif isinstance(step, steps.Questionnaire):
+        for widget in screen.query("TrustSlider, RadioSet"):
+            widget.focus()
+            await pilot.press("right" if isinstance(widget, TrustSlider) else "enter")
+        screen.query_one("#continue", Button).focus()
+        await pilot.press("enter")
+    await pilot.pause()
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+async def test_full_session_by_keyboard_writes_the_files(tmp_path: Path) -> None:
+    study = tiny_study()
+    app = make_app(study=study, sessions_root=tmp_path, participant_id="TUI01", run_mode="sim")
+    app.live_clock = False
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        for _ in range(400):
+            if isinstance(app.protocol.step, steps.End):
+                break
+            before = app.protocol.step
+            await play_step(pilot, app)
+            assert app.protocol.step is not before, f"stuck on {type(before).__name__}"
+        await pilot.pause()
+        assert isinstance(app.screen, EndScreen)
+        assert app.protocol.step.completed
+        session_dir = Path(app.protocol.session_dir)
+        await pilot.press("enter")
+    trials = read_csv(session_dir / "trials.csv")
+    assert len(trials) == study.missions * N_SITES
+    assert {r["run_mode"] for r in trials} == {"sim"}
+    assert all(r["action"] == r["recommendation"] for r in trials)  # the player followed every time
+    assert {int(r["trust_after"]) for r in trials} == {54}  # midpoint + one step from an unanswered slider
+    assert len(read_csv(session_dir / "missions.csv")) == study.missions
+    q_rows = read_csv(session_dir / "questionnaires.csv")
+    n_items = sum(len(instr.items) for instr in study.questionnaires)
+    assert len(q_rows) == study.missions * n_items
+    assert json.loads((session_dir / "session.json").read_text())["status"] == "completed"
+
+
+async def test_withdraw_from_a_site_keeps_the_data(tmp_path: Path) -> None:
+    app = make_app(study=tiny_study(), sessions_root=tmp_path, participant_id="TUI02", run_mode="sim")
+    app.live_clock = False
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        while not isinstance(app.protocol.step, steps.Site):
+            await play_step(pilot, app)
+        await pilot.press("ctrl+q")
+        assert isinstance(app.screen, WithdrawDialog)
+        await pilot.click("#withdraw")
+        await pilot.pause()
+        assert isinstance(app.protocol.step, steps.End) and not app.protocol.step.completed
+        assert isinstance(app.screen, EndScreen)
+        session_dir = Path(app.protocol.session_dir)
+    status = json.loads((session_dir / "session.json").read_text())["status"]
+    assert status != "completed"
+
+
+async def test_sigterm_suspends_and_the_session_resumes(tmp_path: Path) -> None:
+    import signal
+
+    study = tiny_study()
+    app = make_app(study=study, sessions_root=tmp_path, participant_id="TUI03", run_mode="sim")
+    app.live_clock = False
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        while not isinstance(app.protocol.step, steps.Site):
+            await play_step(pilot, app)
+        await play_step(pilot, app)  # choose at site 1 → its outcome
+        app.handle_signal(signal.SIGTERM)
+        await pilot.pause()
+        session_dir = Path(app.protocol.session_dir)
+    assert app.return_code == 128 + signal.SIGTERM
+    assert app.suspended
+    assert json.loads((session_dir / "session.json").read_text())["status"] == "in_progress"
+    again = make_app(study=study, sessions_root=tmp_path, participant_id="TUI03", run_mode="sim")
+    assert Path(again.protocol.session_dir) == session_dir
+    assert not isinstance(again.protocol.step, (steps.Consent, steps.End))

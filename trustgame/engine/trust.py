@@ -16,9 +16,14 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize
-from scipy.special import betaln, digamma, polygamma
+from scipy.special import betaln, digamma
 
 from trustgame.engine.config import TrustBounds
+
+
+_DECREMENT_TOL = 1e-4
+"""Stop after a step whose Newton decrement g·H⁻¹·g was below this: by quadratic convergence the
+remaining gap in log-likelihood is then ~1e-9 (measured), far below what moves a recommendation."""
 
 
 def ratings_to_trust(rating: ArrayLike, clip: tuple[float, float]) -> np.ndarray:
@@ -56,6 +61,31 @@ def _loglik(theta: np.ndarray, lt: np.ndarray, l1t: np.ndarray, n_s: np.ndarray,
     return np.sum((a - 1.0) * lt + (b - 1.0) * l1t - betaln(a, b), axis=1)
 
 
+def trigamma(x: np.ndarray) -> np.ndarray:
+    """ψ₁(x) for x > 0: recurrence ψ₁(x) = ψ₁(x + 1) + 1/x² up to x ≥ 6, then the asymptotic series.
+
+    Accurate to ~1e-9 relative (enough for a Newton Hessian; the gradient is exact) and much faster than
+    ``scipy.special.polygamma(1, x)`` (Hurwitz zeta),
+    which dominated the fit's run time.
+    """
+    x = np.array(x, float, copy=True)
+    acc = np.zeros_like(x)
+    small = np.nonzero(x < 6.0)
+    if small[0].size:  # shift only the few small arguments (α, β are usually well above 6)
+        xs = x[small]
+        acc_s = np.zeros_like(xs)
+        for _ in range(6):
+            m = xs < 6.0
+            acc_s += np.where(m, 1.0 / (xs * xs), 0.0)
+            xs += m
+        x[small] = xs
+        acc[small] = acc_s
+    inv = 1.0 / x
+    inv2 = inv * inv
+    series = inv + 0.5 * inv2 + inv * inv2 * (1 / 6 - inv2 * (1 / 30 - inv2 * (1 / 42 - inv2 * (1 / 30))))
+    return acc + series
+
+
 def _grad_hess(theta, lt, l1t, n_s, n_f):
     """Gradient and Hessian of the *negative* log-likelihood, (R, 4) and (R, 4, 4)."""
     a = theta[:, 0:1] + theta[:, 2:3] * n_s
@@ -63,9 +93,9 @@ def _grad_hess(theta, lt, l1t, n_s, n_f):
     psi_ab = digamma(a + b)
     da = lt - digamma(a) + psi_ab
     db = l1t - digamma(b) + psi_ab
-    tri_ab = polygamma(1, a + b)
-    haa = polygamma(1, a) - tri_ab  # of −ℓ
-    hbb = polygamma(1, b) - tri_ab
+    tri_ab = trigamma(a + b)
+    haa = trigamma(a) - tri_ab  # of −ℓ
+    hbb = trigamma(b) - tri_ab
     hab = -tri_ab
     g = -np.stack([da.sum(1), db.sum(1), (n_s * da).sum(1), (n_f * db).sum(1)], axis=1)
     h = np.empty((theta.shape[0], 4, 4))
@@ -101,8 +131,11 @@ def fit(theta0: np.ndarray, t: np.ndarray, n_s: np.ndarray, n_f: np.ndarray, bou
     for _ in range(max_iter):
         if active.size == 0:
             break
-        th, lt, l1t, ns, nf = theta[active], lt_all[active], l1t_all[active], n_s[active], n_f[active]
-        f = f_all[active]
+        if active.size == theta.shape[0]:  # all rows still running: use the arrays themselves, no copies
+            th, lt, l1t, ns, nf, f = theta, lt_all, l1t_all, n_s, n_f, f_all
+        else:
+            th, lt, l1t, ns, nf = theta[active], lt_all[active], l1t_all[active], n_s[active], n_f[active]
+            f = f_all[active]
         g, h = _grad_hess(th, lt, l1t, ns, nf)
         blocked = ((th <= lo) & (g > 0)) | ((th >= hi) & (g < 0))
         free = ~blocked
@@ -131,10 +164,12 @@ def fit(theta0: np.ndarray, t: np.ndarray, n_s: np.ndarray, n_f: np.ndarray, bou
                 break
             scale *= 0.5
         moved = np.abs(new_theta - th).max(axis=1) / (1.0 + np.abs(th).max(axis=1))
-        gain = f - new_f
-        theta[active] = new_theta
+        # Newton decrement −g·step: once tiny, the full step just taken lands within ~decrement² of the
+        # optimum (quadratic convergence), so no further gradient evaluation is needed.
+        decrement = -np.sum(pg * step, axis=1)
+        done = (moved <= tol) | (f - new_f <= tol * (1.0 + np.abs(f))) | (decrement <= _DECREMENT_TOL)
+        theta[active] = new_theta  # (th and f may be views of these: decide `done` first)
         f_all[active] = new_f
-        done = (moved <= tol) | (gain <= tol * (1.0 + np.abs(f)))
         active = active[~done]
     return theta
 

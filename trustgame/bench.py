@@ -1,0 +1,90 @@
+"""Benchmarks with printed figures (``trustgame bench``): speed and memory targets live here, not in tests.
+
+Each figure is a function returning a number; ``FIGURES`` lists them in print order. The TUI adds its
+own figures through ``register``.
+"""
+
+from __future__ import annotations
+
+import resource
+import statistics
+import sys
+import time
+from typing import Callable
+
+from trustgame.engine import ModelConfig, generate_mission, make_agent, sample_participants, simulate_single
+from trustgame.engine.batch import simulate_study_batch
+
+FIGURES: dict[str, Callable[[bool], float]] = {}
+
+
+def register(name: str):
+    """Add a figure ``name: value`` to the benchmark (the function gets ``quick``: fewer repetitions)."""
+    def deco(fn: Callable[[bool], float]) -> Callable[[bool], float]:
+        FIGURES[name] = fn
+        return fn
+    return deco
+
+
+def _median_ms(fn: Callable[[], object], reps: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return 1e3 * statistics.median(times)
+
+
+def _plan_ms(n_sites: int, reps: int) -> float:
+    agent = make_agent("adaptive_learner", ModelConfig(n_sites=n_sites, threats=round(0.575 * n_sites)))
+    agent.observe_rating(60)
+    return _median_ms(lambda: agent.recommend(0.8), reps)
+
+
+@register("plan_ms_n40")
+def plan_ms_n40(quick: bool) -> float:
+    """Median time of one recommendation at site 1 of 40 (adaptive learner)."""
+    return _plan_ms(40, 50 if quick else 500)
+
+
+@register("plan_ms_n1000")
+def plan_ms_n1000(quick: bool) -> float:
+    """Median time of one recommendation at site 1 of 1000."""
+    return _plan_ms(1000, 3 if quick else 20)
+
+
+@register("mission_ms")
+def mission_ms(quick: bool) -> float:
+    """One 40-site mission, single participant, with every model (fit, IRL, planner, simulated human)."""
+    cfg = ModelConfig()
+    mission = generate_mission(cfg, 1, 1)
+    person = sample_participants(1, seed=1, human_wh=0.9)[0]
+    return _median_ms(lambda: simulate_single(cfg, "adaptive_learner", mission, person, seed=1), 3 if quick else 15)
+
+
+@register("batch_missions_per_s")
+def batch_missions_per_s(quick: bool) -> float:
+    """Throughput of the lock-step batch simulator (participants × 3 missions in one batch)."""
+    n = 100 if quick else 1000
+    t = time.perf_counter()
+    simulate_study_batch(ModelConfig(), n, seed=1, human_wh=0.9)
+    return 3 * n / (time.perf_counter() - t)
+
+
+def peak_rss_mb() -> float:
+    kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return kb / 1024.0 if sys.platform != "darwin" else kb / 2**20
+
+
+def run(quick: bool = False, only: list[str] | None = None, out=sys.stdout) -> dict[str, float]:
+    """Compute and print every figure as ``name: value``; peak RSS last."""
+    results = {}
+    for name, fn in FIGURES.items():
+        if only and name not in only:
+            continue
+        results[name] = float(fn(quick))
+        print(f"{name}: {results[name]:.4g}", file=out, flush=True)
+    results["peak_rss_mb"] = peak_rss_mb()
+    print(f"peak_rss_mb: {results['peak_rss_mb']:.1f}", file=out, flush=True)
+    return results

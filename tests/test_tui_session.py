@@ -80,7 +80,7 @@ async def test_full_session_by_keyboard_writes_the_files(tmp_path: Path) -> None
     assert len(trials) == study.missions * N_SITES
     assert {r["run_mode"] for r in trials} == {"sim"}
     assert all(r["action"] == r["recommendation"] for r in trials)  # the player followed every time
-    assert {int(r["trust_after"]) for r in trials} == {54}  # midpoint + one step from an unanswered slider
+    assert {int(r["trust_after"]) for r in trials} == {52}  # first key sets the midpoint (50), the second adds a step
     assert len(read_csv(session_dir / "missions.csv")) == study.missions
     q_rows = read_csv(session_dir / "questionnaires.csv")
     n_items = sum(len(instr.items) for instr in study.questionnaires)

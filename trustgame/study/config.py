@@ -12,6 +12,8 @@ that is already running.
 
 from __future__ import annotations
 
+import functools
+
 import difflib
 import hashlib
 import json
@@ -108,7 +110,12 @@ class StudyConfig:
     preference_slider: Slider
     resume: Resume
     path: Path | None = None
-    study_hash: str = ""
+
+    @functools.cached_property
+    def study_hash(self) -> str:
+        """sha256 of the canonical resolved content — computed, so a ``dataclasses.replace`` copy can never
+        carry a stale hash."""
+        return _hash(self)
 
     @property
     def orders(self) -> tuple[tuple[str, ...], ...]:
@@ -151,7 +158,6 @@ class StudyConfig:
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise StudyError([Problem("config", f"stored study configuration is incomplete or invalid: {exc}")]) from None
-        cfg = _with_hash(cfg)
         stored = d.get("study_hash")
         if stored and stored != cfg.study_hash:
             raise StudyError([Problem("config.study_hash", f"stored hash {stored[:12]}… does not match the stored "
@@ -201,8 +207,6 @@ def _hash(cfg: StudyConfig) -> str:
     return hashlib.sha256(canon.encode("utf-8")).hexdigest()
 
 
-def _with_hash(cfg: StudyConfig) -> StudyConfig:
-    return replace(cfg, study_hash=_hash(cfg))
 
 
 # -- parsing -------------------------------------------------------------------------------------------
@@ -454,7 +458,7 @@ def _parse(data: dict[str, Any], base_dir: Path, path: Path | None) -> tuple[Stu
         questionnaires=tuple(instruments), trust_slider=trust_slider, preference_slider=preference_slider,
         resume=resume, path=path.resolve() if path else None,
     )
-    return _with_hash(cfg), []
+    return cfg, []
 
 
 def _load(path: Path | str) -> tuple[StudyConfig | None, list[Problem]]:

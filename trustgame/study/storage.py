@@ -137,3 +137,25 @@ def dumps(obj: Any, *, indent: int | None = None) -> str:
 
 def write_json_atomic(path: Path, obj: Any) -> None:
     write_atomic(path, dumps(obj, indent=2) + "\n")
+
+
+def repair_torn_tail(path: Path) -> bool:
+    """Cut a partial last line (a write torn by kill -9 or power loss) off an append-only text file.
+
+    Complete lines are never touched; returns True if something was cut. Used before resuming, so the
+    next appended row starts on a fresh line and a half row never reaches analysis.
+    """
+    try:
+        with open(path, "rb+") as fh:
+            data = fh.read()
+            if not data or data.endswith(b"\n"):
+                return False
+            keep = data.rfind(b"\n") + 1
+            fh.truncate(keep)
+            fh.flush()
+            os.fsync(fh.fileno())
+            return True
+    except FileNotFoundError:
+        return False
+    except OSError as exc:
+        raise StorageError(describe_os_error(exc, path, "repair")) from exc

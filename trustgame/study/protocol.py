@@ -1,0 +1,519 @@
+"""The Protocol: the UI-agnostic state machine of a whole session.
+
+A driver (the Textual app, the headless bot, the fast simulator) reads ``protocol.step`` (a view-model
+from ``steps.py``), shows it, and calls ``protocol.answer(value)``. The Protocol owns the study, the
+engine's agent and mission, measures response times on a monotonic clock, keeps the mission clock
+(paused during ratings and questionnaires) and records everything through the ``SessionRecorder``:
+
+- every answer is an event in ``events.jsonl`` (written first: the log is the source of truth),
+- a completed site is a row in ``trials.csv``, fsynced before the next step exists,
+- a completed mission is a row in ``missions.csv``; questionnaire items go to ``questionnaires.csv``.
+
+The order of steps is a fixed sequence of keys derived from the study (``_plan``). Resuming replays the
+logged answers through the same code with recording off, so the agent's state, the missions and every
+later row are exactly what an uninterrupted run with the same answers would give; rows that the log
+says were completed but that are missing from a CSV (a crash between the two writes) are written then.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from trustgame.engine import Agent, Belief, Mission, generate_mission, make_agent
+from trustgame.engine.rewards import myopic_action
+from trustgame.study import participants, steps
+from trustgame.study.config import StudyConfig
+from trustgame.study.counterbalance import next_order_index
+from trustgame.study.recorder import SessionRecorder, count_rows, find_in_progress
+from trustgame.study.storage import repair_torn_tail
+
+Key = tuple[Any, ...]
+"""A step's identity: ("consent",), ("site", mission, site), ("questionnaire", mission, index), …"""
+
+_ANSWER_EVENTS = {
+    "consent": "consent", "instructions": "instructions", "practice_site": "choice", "practice_outcome": "outcome",
+    "practice_rating": "trust_rating", "preference": "preference", "initial_trust": "initial_trust",
+    "site": "choice", "outcome": "outcome", "rating": "trust_rating", "questionnaire": "questionnaire",
+    "break": "break",
+}
+
+
+def _utc() -> str:
+    return datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
+def _plan(study: StudyConfig) -> list[Key]:
+    """Every step key of a session, in order (End excluded)."""
+    keys: list[Key] = [("consent",), ("instructions",)]
+    if study.practice.enabled:
+        keys += [("practice_site",), ("practice_outcome",), ("practice_rating",)]
+    for m in range(1, study.missions + 1):
+        keys += [("preference", m), ("initial_trust", m)]
+        for i in range(1, study.model.n_sites + 1):
+            keys += [("site", m, i), ("outcome", m, i), ("rating", m, i)]
+        keys += [("questionnaire", m, q) for q in range(len(study.questionnaires))]
+        if m < study.missions:
+            keys.append(("break", m))
+    return keys
+
+
+@dataclass
+class _MissionState:
+    """What one mission has accumulated (rebuilt identically on resume)."""
+
+    position: int
+    strategy: str
+    mission: Mission
+    agent: Agent
+    preference: int | None = None
+    initial_trust: int | None = None
+    health: float = 0.0
+    time_units: float = 0.0
+    ratings: list[int] = field(default_factory=list)
+    agreements: int = 0
+    started_utc: str = ""
+    belief: Belief | None = None  # at the current site
+    action: int | None = None
+    decision_rt: float = float("nan")
+    clock_s: float = 0.0  # mission clock, paused during ratings
+
+
+class Protocol:
+    """One participant's session. Build with :meth:`start`; drive with :attr:`step` and :meth:`answer`."""
+
+    def __init__(self, study: StudyConfig, recorder: SessionRecorder, lock: participants.ParticipantLock | None,
+                 *, clock: Callable[[], float] = time.monotonic):
+        self.study = study
+        self.recorder = recorder
+        self._lock = lock
+        self._clock = clock
+        self._keys = _plan(study)
+        self._pos = 0
+        self._replaying = False
+        self._rows_on_disk: dict[str, int] = {}
+        self._rows_seen: dict[str, int] = {"trials.csv": 0, "missions.csv": 0, "questionnaires.csv": 0}
+        self._mission: _MissionState | None = None
+        self._practice: dict[str, Any] = {}
+        self._shown_at = clock()
+        self._clock_running_since: float | None = None
+        self._ended: steps.End | None = None
+        self.notice = lock.notice if lock is not None and lock.notice else ""
+        info = recorder.info
+        self.order_index = int(info["order_index"])
+        self.strategy_order = tuple(info["strategy_order"])
+        self._missions = [Mission.from_dict(m) for m in info["missions"]]
+        self._step = self._make_step()
+
+    # -- construction ---------------------------------------------------------------------------------
+    @classmethod
+    def start(cls, study: StudyConfig, sessions_root: Path | str, participant_id: str, run_mode: str,
+              order: int | None = None, *, clock: Callable[[], float] = time.monotonic) -> "Protocol":
+        """Start a new session, or resume this participant's in-progress one (same run mode).
+
+        Raises ``ValueError`` (bad ID, run mode or order), ``participants.SessionLocked`` (already running)
+        or ``StorageError`` (not writable, disk full). Nothing is written before all checks pass.
+        """
+        participants.validate_participant_id(participant_id)
+        participants.validate_run_mode(run_mode)
+        root = Path(sessions_root)
+        lock = participants.acquire(root, run_mode, participant_id)
+        try:
+            existing = find_in_progress(root, run_mode, participant_id)
+            if existing is not None:
+                return cls._resume(existing, lock, clock)
+            index = next_order_index(root, study) if order is None else order
+            study.order(index)  # ValueError naming the allowed range
+            missions = [generate_mission(study.model, study.seed, j).to_dict() for j in range(1, study.missions + 1)]
+            info = {**study.session_info(index), "missions": missions}
+            recorder = SessionRecorder.create(root, run_mode, participant_id, info)
+            proto = cls(study, recorder, lock, clock=clock)
+            proto.recorder.append_event("start", order_index=index, strategy_order=list(proto.strategy_order))
+            return proto
+        except BaseException:
+            participants.release(lock)
+            raise
+
+    @classmethod
+    def _resume(cls, session_dir: Path, lock: participants.ParticipantLock, clock) -> "Protocol":
+        recorder = SessionRecorder.open(session_dir)
+        study = StudyConfig.from_dict(recorder.info["config"])  # the session's own config, not today's file
+        for name in ("trials.csv", "missions.csv", "questionnaires.csv"):
+            repair_torn_tail(session_dir / name)
+        proto = cls(study, recorder, lock, clock=clock)
+        proto._rows_on_disk = {n: count_rows(session_dir / n) for n in proto._rows_seen}
+        answers = [e for e in recorder.read_events() if e.get("kind") in set(_ANSWER_EVENTS.values()) and "key" in e]
+        proto._replaying = True
+        try:
+            for event in answers:
+                expected = list(proto._keys[proto._pos]) if proto._pos < len(proto._keys) else None
+                if event["key"] != expected:
+                    raise ValueError(f"{session_dir}: event log does not match the study at step {proto._pos} "
+                                     f"(expected {expected}, found {event['key']}); the session cannot be resumed")
+                proto._shown_at = clock() - float(event.get("rt_s") or 0.0)
+                proto._apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"))
+        finally:
+            proto._replaying = False
+        proto._rows_on_disk = {}
+        proto._shown_at = clock()
+        proto.recorder.append_event("resume", at_step=list(proto._keys[proto._pos]) if proto._pos < len(proto._keys)
+                                    else ["end"], replayed=len(answers))
+        return proto
+
+    # -- public API -----------------------------------------------------------------------------------
+    @property
+    def step(self) -> steps.Step:
+        return self._step
+
+    @property
+    def participant_id(self) -> str:
+        return self.recorder.participant_id
+
+    @property
+    def run_mode(self) -> str:
+        return self.recorder.run_mode
+
+    @property
+    def session_dir(self) -> Path:
+        return self.recorder.path
+
+    @property
+    def finished(self) -> bool:
+        return isinstance(self._step, steps.End)
+
+    @property
+    def progress(self) -> tuple[int, int]:
+        """(answered steps, total steps)."""
+        return self._pos, len(self._keys)
+
+    def answer(self, value: Any) -> steps.Step:
+        """Record the answer to the current step and advance. ``ValueError`` if it is not valid for it."""
+        if self.finished:
+            raise ValueError("the session is over: no step to answer")
+        rt = self._clock() - self._shown_at
+        self._apply(value, rt, None)
+        return self._step
+
+    def withdraw(self) -> steps.End:
+        """The participant stops: recorded as ``withdrawn``; everything recorded so far is kept."""
+        if not self.finished:
+            self.recorder.append_event("withdraw", at_step=list(self._keys[self._pos]))
+            self.recorder.update_session(status="withdrawn", withdrawn_utc=_utc())
+            self._end(completed=False)
+        return self._step  # type: ignore[return-value]
+
+    def suspend(self, reason: str) -> None:
+        """The process is about to stop (SIGHUP, SIGTERM, window closed): log it; the session stays
+        ``in_progress`` and resumable. Completed steps are already on disk."""
+        if not self.finished:
+            self.recorder.append_event("suspend", reason=reason, at_step=list(self._keys[self._pos]))
+        self.close()
+
+    def close(self) -> None:
+        """Release the participant's lock and close the files (idempotent)."""
+        if self._lock is not None:
+            participants.release(self._lock)
+            self._lock = None
+        self.recorder.close()
+
+    # -- the state machine ----------------------------------------------------------------------------
+    def _apply(self, value: Any, rt: float | None, mission_clock: float | None) -> None:
+        key = self._keys[self._pos]
+        kind = key[0]
+        value = getattr(self, f"_answer_{kind}")(key, value, rt)  # validates; may return a normalised value
+        if not self._replaying:
+            extra = {"mission_clock_s": self._mission_clock()} if self._mission is not None else {}
+            self.recorder.append_event(_ANSWER_EVENTS[kind], key=list(key), value=value, rt_s=rt, **extra)
+        if mission_clock is not None and self._mission is not None:
+            self._mission.clock_s = float(mission_clock)
+            if self._clock_running_since is not None:
+                self._clock_running_since = self._clock()
+        self._after(key)
+        self._pos += 1
+        self._step = self._make_step()
+        self._shown_at = self._clock()
+
+    def _write(self, file: str, rows: list[dict[str, Any]]) -> None:
+        """Append rows unless a resume replay finds them already on disk."""
+        for row in rows:
+            self._rows_seen[file] += 1
+            if self._replaying and self._rows_seen[file] <= self._rows_on_disk.get(file, 0):
+                continue
+            {"trials.csv": lambda r: self.recorder.append_trial(r),
+             "missions.csv": lambda r: self.recorder.append_mission(r),
+             "questionnaires.csv": lambda r: self.recorder.append_questionnaire([r])}[file](row)
+
+    # answers: validate, update state; return the value as logged
+    def _answer_consent(self, key, value, rt):
+        if value is not True:
+            raise ValueError("consent: answer True to agree; to decline, withdraw")
+        return True
+
+    def _answer_instructions(self, key, value, rt):
+        return None
+
+    def _answer_break(self, key, value, rt):
+        return None
+
+    def _answer_practice_site(self, key, value, rt):
+        self._practice["action"] = self._choice(value)
+        return self._practice["action"]
+
+    def _answer_practice_outcome(self, key, value, rt):
+        return None
+
+    def _answer_practice_rating(self, key, value, rt):
+        return self._rating(value)
+
+    def _answer_preference(self, key, value, rt):
+        ms = self._mission
+        ms.preference = self._rating(value, self.study.preference_slider.step, "preference")
+        return ms.preference
+
+    def _answer_initial_trust(self, key, value, rt):
+        ms = self._mission
+        ms.initial_trust = self._rating(value)
+        ms.ratings.append(ms.initial_trust)
+        ms.agent.observe_rating(ms.initial_trust)
+        ms.started_utc = _utc()
+        return ms.initial_trust
+
+    def _answer_site(self, key, value, rt):
+        ms = self._mission
+        ms.action = self._choice(value)
+        ms.decision_rt = float("nan") if rt is None else float(rt)
+        return ms.action
+
+    def _answer_outcome(self, key, value, rt):
+        return None
+
+    def _answer_rating(self, key, value, rt):
+        ms, (_, m, i) = self._mission, key
+        rating = self._rating(value)
+        b, action = ms.belief, ms.action
+        d = float(ms.mission.drone_threat[i - 1])
+        threat = bool(ms.mission.threat_present[i - 1])
+        health_before, time_before = ms.health, ms.time_units
+        model = self.study.model
+        ms.health = max(health_before - model.health_penalty * (threat and action == 0), 0.0)
+        ms.time_units = time_before + model.time_penalty * action
+        perf = ms.agent.observe_outcome(d, b.recommendation, action, threat)
+        trust_before = ms.ratings[-1]
+        ms.agent.observe_rating(rating)
+        ms.ratings.append(rating)
+        ms.agreements += int(action == b.recommendation)
+        info = self.recorder.info
+        row = {
+            "participant_id": self.participant_id, "session_id": info["session_id"], "run_mode": self.run_mode,
+            "mission": m, "strategy": ms.strategy, "site": i, "threat_prior": ms.mission.threat_prior,
+            "drone_threat": d, "threat_present": int(threat), "recommendation": b.recommendation, "action": action,
+            "agreed": int(action == b.recommendation), "health_before": health_before, "health_after": ms.health,
+            "time_before": time_before, "time_after": ms.time_units, "trust_before": trust_before,
+            "trust_after": rating, "decision_rt_s": ms.decision_rt, "rating_rt_s": float("nan") if rt is None else rt,
+            "agent_wh_mean": b.wh_mean, "agent_trust_estimate": b.trust_estimate, "agent_p_follow": b.p_follow,
+            "agent_q_no_robot": b.q_no_robot, "agent_q_robot": b.q_robot, "agent_alpha0": b.alpha0,
+            "agent_beta0": b.beta0, "agent_ws": b.ws, "agent_wf": b.wf, "agent_performance": perf,
+            "timestamp_utc": _utc(),
+        }
+        self._write("trials.csv", [row])
+        if not self._replaying:
+            self.recorder.append_event("belief", key=list(key), wh_mean=ms.agent.wh_mean, theta=list(ms.agent.theta),
+                                       trust_estimate=ms.agent.trust_estimate)
+        if i == model.n_sites:
+            self._finish_mission()
+        return rating
+
+    def _answer_questionnaire(self, key, value, rt):
+        _, m, q = key
+        inst = self.study.questionnaires[q]
+        if not isinstance(value, dict):
+            raise ValueError(f"{inst.id}: answer with {{item_id: (response, rt_s)}}")
+        items = inst.to_items()
+        missing = [it.item_id for it in items if it.item_id not in value]
+        unknown = sorted(set(value) - {it.item_id for it in items})
+        if missing or unknown:
+            raise ValueError(f"{inst.id}: " + "; ".join(
+                p for p in (f"unanswered items {', '.join(missing)}" if missing else "",
+                            f"unknown items {', '.join(unknown)}" if unknown else "") if p))
+        clean: dict[str, list[Any]] = {}
+        for it in items:
+            response, item_rt = value[it.item_id] if isinstance(value[it.item_id], (list, tuple)) else (value[it.item_id], None)
+            if isinstance(response, bool) or not isinstance(response, (int, np.integer)) or not inst.item(it.item_id).accepts(int(response)):
+                lo, hi = inst.item(it.item_id).response_range
+                raise ValueError(f"{inst.id}.{it.item_id}: response must be an integer in {lo}..{hi} (got {response!r})")
+            clean[it.item_id] = [int(response), None if item_rt is None else float(item_rt)]
+        strategy = self.strategy_order[m - 1]
+        info = self.recorder.info
+        self._write("questionnaires.csv", [{
+            "participant_id": self.participant_id, "session_id": info["session_id"], "run_mode": self.run_mode,
+            "mission": m, "strategy": strategy, "instrument": inst.id, "item_id": item_id,
+            "response": r, "rt_s": float("nan") if irt is None else irt} for item_id, (r, irt) in clean.items()])
+        return clean
+
+    def _choice(self, value: Any) -> int:
+        if isinstance(value, bool) or value not in (0, 1):
+            raise ValueError(f"choice: must be 0 (no armored robot) or 1 (use it) (got {value!r})")
+        return int(value)
+
+    def _rating(self, value: Any, step: int | None = None, name: str = "rating") -> int:
+        step = step or self.study.model.rating_step
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= 100 or value % step:
+            raise ValueError(f"{name}: must be an integer 0..100 in steps of {step} (got {value!r})")
+        return int(value)
+
+    # side effects of leaving a step: mission start/end and clocks
+    def _after(self, key: Key) -> None:
+        kind = key[0]
+        if kind in ("site", "practice_site"):
+            pass  # clock keeps running through the search
+        if kind in ("outcome",):
+            self._pause_clock()
+
+    def _finish_mission(self) -> None:
+        ms = self._mission
+        info = self.recorder.info
+        self._write("missions.csv", [{
+            "participant_id": self.participant_id, "session_id": info["session_id"], "run_mode": self.run_mode,
+            "mission": ms.position, "strategy": ms.strategy, "order_index": self.order_index,
+            "preference_health": ms.preference / 100.0, "initial_trust": ms.initial_trust,
+            "end_trust": ms.ratings[-1], "mean_trust": float(np.mean(ms.ratings[1:])), "agreements": ms.agreements,
+            "final_health": ms.health, "time_spent": ms.time_units, "final_wh_mean": ms.agent.wh_mean,
+            "started_utc": ms.started_utc, "finished_utc": _utc()}])
+        if not self._replaying:
+            self.recorder.update_session(missions_completed=ms.position)
+
+    def _end(self, completed: bool) -> None:
+        code = f"{self.participant_id}-{self.recorder.session_id[-6:].upper()}"
+        text = self.study.texts.end if completed else "You have stopped the study. Thank you for your time."
+        self._step = steps.End(participant_code=code, completed=completed, text=text)
+
+    # -- clocks ---------------------------------------------------------------------------------------
+    def _mission_clock(self) -> float:
+        ms = self._mission
+        if ms is None:
+            return 0.0
+        running = self._clock() - self._clock_running_since if self._clock_running_since is not None else 0.0
+        return ms.clock_s + running
+
+    def _start_clock(self) -> None:
+        if self._clock_running_since is None:
+            self._clock_running_since = self._clock()
+
+    def _pause_clock(self) -> None:
+        if self._mission is not None and self._clock_running_since is not None:
+            self._mission.clock_s = self._mission_clock()
+        self._clock_running_since = None
+
+    # -- step view-models -----------------------------------------------------------------------------
+    def _header(self, mission: int, practice: bool = False) -> steps.MissionHeader:
+        return steps.MissionHeader(mission=mission, n_missions=self.study.missions, practice=practice)
+
+    def _make_step(self) -> steps.Step:
+        if self._pos >= len(self._keys):
+            if not isinstance(self._step if hasattr(self, "_step") else None, steps.End):
+                if not self._replaying:
+                    self.recorder.update_session(status="completed", completed_utc=_utc())
+                    self.recorder.append_event("end", completed=True)
+                self._end(completed=True)
+            return self._step
+        key = self._keys[self._pos]
+        kind = key[0]
+        st, model, timing = self.study, self.study.model, self.study.timing
+        ts, ps = st.trust_slider, st.preference_slider
+        if kind == "consent":
+            return steps.Consent(text=st.texts.consent)
+        if kind == "instructions":
+            return steps.Instructions(pages=tuple(st.texts.instructions))
+        if kind == "practice_site":
+            d = st.practice.drone_threat
+            rec = int(myopic_action(model.robot_wh, d, model.reward_health, model.reward_time))
+            self._practice = {"d": d, "rec": rec}
+            if not self._replaying:
+                self.recorder.append_event("site_shown", key=list(key), practice=True, drone_threat=d, recommendation=rec)
+            return steps.Site(header=self._header(1, True), site=1, n_sites=1, health=model.health_start,
+                              health_max=model.health_start, time_units=0.0, mission_clock_s=0.0, drone_threat=d,
+                              recommendation=rec, search_s_robot=timing.search_s_robot,
+                              search_s_no_robot=timing.search_s_no_robot)
+        if kind == "practice_outcome":
+            p = self._practice
+            lost = model.health_penalty if (st.practice.threat_present and p["action"] == 0) else 0.0
+            return steps.Outcome(header=self._header(1, True), site=1, n_sites=1, action=p["action"],
+                                 recommendation=p["rec"], threat_present=st.practice.threat_present, health_lost=lost,
+                                 health=model.health_start - lost, health_max=model.health_start,
+                                 time_units_spent=model.time_penalty * p["action"],
+                                 search_s=timing.wait_s(p["action"]) / timing.time_scale if timing.time_scale else
+                                 (timing.search_s_robot if p["action"] else timing.search_s_no_robot),
+                                 wait_s=timing.wait_s(p["action"]))
+        if kind == "practice_rating":
+            p = self._practice
+            return steps.TrustRating(header=self._header(1, True), site=1, n_sites=1, prompt=ts.prompt,
+                                     left_label=ts.left, right_label=ts.right, step=model.rating_step,
+                                     last_threat=p["d"], last_recommendation=p["rec"], last_action=p["action"],
+                                     last_threat_present=st.practice.threat_present,
+                                     last_search_s=timing.search_s_robot if p["action"] else timing.search_s_no_robot)
+        if kind == "preference":
+            m = key[1]
+            strategy = self.strategy_order[m - 1]
+            self._mission = _MissionState(position=m, strategy=strategy, mission=self._missions[m - 1],
+                                          agent=make_agent(strategy, model), health=model.health_start)
+            self._clock_running_since = None
+            return steps.Preference(header=self._header(m), prompt=ps.prompt, left_label=ps.left,
+                                    right_label=ps.right, step=ps.step)
+        if kind == "initial_trust":
+            return steps.InitialTrust(header=self._header(key[1]), prompt=ts.initial_prompt or ts.prompt,
+                                      left_label=ts.left, right_label=ts.right, step=model.rating_step)
+        ms = self._mission
+        if kind == "site":
+            i = key[2]
+            d = float(ms.mission.drone_threat[i - 1])
+            ms.belief = ms.agent.recommend(d)
+            self._start_clock()
+            belief = ms.belief.to_dict()
+            if not self._replaying:
+                self.recorder.append_event("site_shown", key=list(key), drone_threat=d, belief=belief,
+                                           mission_clock_s=self._mission_clock())
+            return steps.Site(header=self._header(key[1]), site=i, n_sites=model.n_sites, health=ms.health,
+                              health_max=model.health_start, time_units=ms.time_units,
+                              mission_clock_s=self._mission_clock(), drone_threat=d,
+                              recommendation=ms.belief.recommendation, search_s_robot=timing.search_s_robot,
+                              search_s_no_robot=timing.search_s_no_robot,
+                              belief={**belief, "last_rating": ms.ratings[-1] / 100.0, "reason": _reason(ms.belief)},
+                              strategy=ms.strategy)
+        if kind == "outcome":
+            i = key[2]
+            threat = bool(ms.mission.threat_present[i - 1])
+            lost = min(model.health_penalty, ms.health) if (threat and ms.action == 0) else 0.0
+            return steps.Outcome(header=self._header(key[1]), site=i, n_sites=model.n_sites, action=ms.action,
+                                 recommendation=ms.belief.recommendation, threat_present=threat, health_lost=lost,
+                                 health=ms.health - lost, health_max=model.health_start,
+                                 time_units_spent=model.time_penalty * ms.action,
+                                 search_s=timing.search_s_robot if ms.action else timing.search_s_no_robot,
+                                 wait_s=timing.wait_s(ms.action))
+        if kind == "rating":
+            i = key[2]
+            return steps.TrustRating(header=self._header(key[1]), site=i, n_sites=model.n_sites, prompt=ts.prompt,
+                                     left_label=ts.left, right_label=ts.right, step=model.rating_step,
+                                     last_threat=float(ms.mission.drone_threat[i - 1]),
+                                     last_recommendation=ms.belief.recommendation, last_action=ms.action,
+                                     last_threat_present=bool(ms.mission.threat_present[i - 1]),
+                                     last_search_s=timing.search_s_robot if ms.action else timing.search_s_no_robot)
+        if kind == "questionnaire":
+            inst = st.questionnaires[key[2]]
+            return steps.Questionnaire(header=self._header(key[1]), instrument=inst.id, title=inst.title,
+                                       instructions=inst.instructions, items=inst.to_items(), citation=inst.citation)
+        if kind == "break":
+            return steps.Break(completed_missions=key[1], n_missions=st.missions, text=st.texts.break_text)
+        raise AssertionError(f"unknown step {key!r}")  # pragma: no cover
+
+
+def _reason(b: Belief) -> str:
+    """A researcher-facing sentence explaining the recommendation (pilot panel)."""
+    choice = "USE the armored robot" if b.recommendation else "go WITHOUT the robot"
+    margin = b.q_robot - b.q_no_robot
+    return (f"{choice}: Q(use) − Q(no) = {margin:+.3f} planning {b.strategy.replace('_', ' ')} with "
+            f"w_r = {b.w_r:.2f}, ŵ = {b.wh_mean:.2f}, t̂ = {b.trust_estimate:.2f}")

@@ -1,0 +1,49 @@
+"""``trustgame play``: run the game for one participant in this terminal."""
+
+from __future__ import annotations
+
+import argparse
+
+from trustgame.cli import CliError
+from trustgame.cli._common import add_study_args, load_study_arg, user_errors
+
+HELP = "Play the study as a participant (real data), or in pilot mode with --pilot."
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--participant", metavar="ID", help="participant ID ([A-Za-z0-9_-], ≤ 32); asked on screen if omitted")
+    add_study_args(p)
+    p.add_argument("--pilot", action="store_true", help="pilot mode: data to sessions/pilot, researcher panel (r)")
+    p.add_argument("--locked", action="store_true",
+                   help="kiosk/SSH mode: no pilot mode, no researcher panel, participant ID required")
+    p.add_argument("--order", type=int, metavar="K", help="force counterbalancing order K (default: least used)")
+    p.add_argument("--time-scale", type=float, metavar="X", help="multiply the real search waits (0 = none)")
+
+
+def run(args: argparse.Namespace) -> int:
+    return launch(args, pilot=args.pilot)
+
+
+def launch(args: argparse.Namespace, *, pilot: bool) -> int:
+    """Start or resume a session in the TUI (shared by ``play`` and ``pilot``)."""
+    from pathlib import Path
+
+    if getattr(args, "locked", False) and pilot:
+        raise CliError("--locked and --pilot cannot be combined: a locked participant never sees pilot mode")
+    if getattr(args, "locked", False) and not args.participant:
+        raise CliError("--locked needs --participant ID")
+    study = load_study_arg(args, getattr(args, "time_scale", None))
+    from trustgame.tui.app import make_app
+
+    with user_errors():
+        app = make_app(study=study, sessions_root=Path(args.sessions_dir), participant_id=args.participant,
+                       run_mode="pilot" if pilot else "real", pilot=pilot, locked=getattr(args, "locked", False),
+                       order=getattr(args, "order", None))
+        app.run()
+    if app.protocol is not None:
+        step = app.protocol.step
+        from trustgame.study import steps
+
+        state = ("completed" if step.completed else "withdrawn") if isinstance(step, steps.End) else "saved; run the same command to resume"
+        print(f"trustgame: session {app.protocol.session_dir} ({state})")
+    return app.return_code or 0

@@ -1,0 +1,74 @@
+"""``trustgame simulate``: simulated participants play the whole study through the Protocol and Recorder."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from trustgame.cli import CliError
+from trustgame.cli._common import add_study_args, load_study_arg, user_errors
+
+HELP = "Simulated participants play all three strategies (counterbalanced) and write full session folders (sim)."
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--participants", type=int, default=12, metavar="N", help="number of simulated participants")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default 0.9)")
+    g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
+    p.add_argument("--seed", type=int, default=1, help="seed of the simulated participants (default 1)")
+    p.add_argument("--out", metavar="DIR", default=None, help="sessions folder to write to (default: ./sessions)")
+    add_study_args(p, sessions=False)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from trustgame.engine import sample_participants
+    from trustgame.study.protocol import Protocol
+    from trustgame.study.simdriver import SimulatedDriver, play_through
+
+    if args.participants < 1:
+        raise CliError(f"--participants: must be ≥ 1 (got {args.participants})")
+    study = load_study_arg(args, time_scale=0.0)
+    people = sample_participants(args.participants, seed=args.seed, human_wh=args.human_wh,
+                                 human_wh_dist=args.human_wh_dist)
+    root = Path(args.out or "sessions")
+    rows = []
+    for p in people:
+        pid = f"sim{args.seed}_{p.index + 1:04d}"
+        with user_errors():
+            proto = Protocol.start(study, root, pid, "sim", order=p.index % len(study.orders))
+        try:
+            play_through(proto, SimulatedDriver(study.model, p, seed=args.seed))
+        finally:
+            proto.close()
+        rows.extend(_mission_rows(proto.session_dir))
+        print(f"\r  {p.index + 1}/{len(people)} participants", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    print(f"wrote {len(people)} session folders under {root / 'sim'}")
+    print(summary_table(rows))
+    return 0
+
+
+def _mission_rows(session_dir):
+    import csv
+
+    with open(session_dir / "missions.csv", newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def summary_table(rows: list[dict[str, str]]) -> str:
+    """Per-strategy means of agreements, mean and end trust (0..1), final health and time."""
+    from trustgame.engine import STRATEGIES
+
+    cols = [("agreements", "agreements", 1.0), ("mean trust", "mean_trust", 0.01), ("end trust", "end_trust", 0.01),
+            ("final health", "final_health", 1.0), ("time", "time_spent", 1.0)]
+    lines = [f"{'strategy':<22}" + "".join(f"{c[0]:>14}" for c in cols) + f"{'n':>5}"]
+    for s in STRATEGIES:
+        sel = [r for r in rows if r["strategy"] == s]
+        if not sel:
+            continue
+        vals = [sum(float(r[key]) for r in sel) / len(sel) * scale for _, key, scale in cols]
+        lines.append(f"{s:<22}" + "".join(f"{v:>14.2f}" for v in vals) + f"{len(sel):>5}")
+    return "\n".join(lines)

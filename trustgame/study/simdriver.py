@@ -1,0 +1,60 @@
+"""A simulated participant answering the Protocol's steps (spec §8) — the fast simulator's driver and the
+brain of the headless autoplay bot, so both make exactly the same decisions for the same seed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from trustgame.engine import Participant, SimulatedParticipant, simulate_questionnaire
+from trustgame.engine.config import ModelConfig
+from trustgame.engine.human import questionnaire_rng
+from trustgame.study import steps
+
+
+class SimulatedDriver:
+    """Answers every step as the simulated participant would. Call :meth:`respond` with the current step."""
+
+    def __init__(self, model: ModelConfig, participant: Participant, seed: int):
+        self.model = model
+        self.participant = participant
+        self.seed = seed
+        self._human: SimulatedParticipant | None = None
+        self._last_rating = 50
+        self._position = 0
+
+    def respond(self, step: steps.Step) -> Any:
+        if isinstance(step, steps.Consent):
+            return True
+        if isinstance(step, steps.Preference):
+            self._position = step.header.mission
+            self._human = SimulatedParticipant(self.model, self.participant, seed=self.seed, position=self._position)
+            return int(round(self.participant.wh * 100 / step.step) * step.step)
+        if isinstance(step, steps.InitialTrust):
+            self._last_rating = self._human.initial_rating()
+            return self._last_rating
+        if isinstance(step, steps.Site):
+            if step.header.practice:
+                return step.recommendation
+            return self._human.choose(step.drone_threat, step.recommendation)
+        if isinstance(step, steps.TrustRating):
+            if step.header.practice:
+                return 50
+            self._last_rating = self._human.rate(step.last_threat_present, step.last_recommendation)
+            return self._last_rating
+        if isinstance(step, steps.Questionnaire):
+            rng = questionnaire_rng(self.seed, self.participant.index, step.header.mission * 100 + len(step.instrument))
+            kinds = [it.kind for it in step.items]
+            answers = simulate_questionnaire(rng, self._last_rating / 100.0, kinds,
+                                             points=max((it.points for it in step.items), default=7))
+            return {it.item_id: (a, None) for it, a in zip(step.items, answers)}
+        return None  # Instructions, Outcome, Break: acknowledge
+
+
+def play_through(protocol, driver: SimulatedDriver, max_steps: int = 100_000) -> steps.End:
+    """Run a whole (or resumed) session with the driver; returns the End step."""
+    for _ in range(max_steps):
+        if protocol.finished:
+            return protocol.step
+        protocol.answer(driver.respond(protocol.step))
+    raise RuntimeError("session did not finish")  # pragma: no cover

@@ -30,8 +30,8 @@ from trustgame.engine.rewards import myopic_action
 from trustgame.study import participants, steps
 from trustgame.study.config import StudyConfig
 from trustgame.study.counterbalance import next_order_index
-from trustgame.study.recorder import SessionRecorder, count_rows, find_in_progress
-from trustgame.study.storage import repair_torn_tail
+from trustgame.study.recorder import SessionRecorder, count_rows, find_in_progress, iter_sessions
+from trustgame.study.storage import StorageError, repair_torn_tail
 
 Key = tuple[Any, ...]
 """A step's identity: ("consent",), ("site", mission, site), ("questionnaire", mission, index), …"""
@@ -102,7 +102,7 @@ class Protocol:
         self._practice: dict[str, Any] = {}
         self._shown_at = clock()
         self._clock_running_since: float | None = None
-        self._ended: steps.End | None = None
+        self._broken = ""
         self.notice = lock.notice if lock is not None and lock.notice else ""
         info = recorder.info
         self.order_index = int(info["order_index"])
@@ -127,6 +127,11 @@ class Protocol:
             existing = find_in_progress(root, run_mode, participant_id)
             if existing is not None:
                 return cls._resume(existing, lock, clock)
+            if run_mode == "real":  # a real participant takes part once; pilot and sim IDs may be reused
+                done = [x for x in iter_sessions(root, ("real",)) if x.info.get("participant_id") == participant_id]
+                if done:
+                    raise ValueError(f"participant {participant_id!r} already has a {done[-1].status} real session "
+                                     f"({done[-1].path}); nothing was changed — use a new participant ID")
             index = next_order_index(root, study) if order is None else order
             study.order(index)  # ValueError naming the allowed range
             missions = [generate_mission(study.model, study.seed, j).to_dict() for j in range(1, study.missions + 1)]
@@ -223,19 +228,32 @@ class Protocol:
 
     # -- the state machine ----------------------------------------------------------------------------
     def _apply(self, value: Any, rt: float | None, mission_clock: float | None) -> None:
+        """Validate → log the answer (the source of truth) → update state and write rows → next step.
+
+        A storage failure while logging or writing leaves the protocol *broken*: it refuses further
+        answers, and the session on disk is resumable once the problem is fixed.
+        """
+        if self._broken:
+            raise StorageError(f"recording failed earlier ({self._broken}); restart to resume the session")
         key = self._keys[self._pos]
         kind = key[0]
-        value = getattr(self, f"_answer_{kind}")(key, value, rt)  # validates; may return a normalised value
-        if not self._replaying:
-            extra = {"mission_clock_s": self._mission_clock()} if self._mission is not None else {}
-            self.recorder.append_event(_ANSWER_EVENTS[kind], key=list(key), value=value, rt_s=rt, **extra)
-        if mission_clock is not None and self._mission is not None:
-            self._mission.clock_s = float(mission_clock)
-            if self._clock_running_since is not None:
-                self._clock_running_since = self._clock()
-        self._after(key)
-        self._pos += 1
-        self._step = self._make_step()
+        value = self._validate(key, value)
+        try:
+            if not self._replaying:
+                extra = {"mission_clock_s": self._mission_clock()} if self._mission is not None else {}
+                self.recorder.append_event(_ANSWER_EVENTS[kind], key=list(key), value=value, rt_s=rt, **extra)
+            if mission_clock is not None and self._mission is not None:
+                self._mission.clock_s = float(mission_clock)
+                if self._clock_running_since is not None:
+                    self._clock_running_since = self._clock()
+            getattr(self, f"_commit_{kind}", lambda k, v, r: None)(key, value, rt)
+            if kind == "outcome":
+                self._pause_clock()  # the mission clock stops for the trust rating
+            self._pos += 1
+            self._step = self._make_step()
+        except StorageError as exc:
+            self._broken = str(exc)
+            raise
         self._shown_at = self._clock()
 
     def _write(self, file: str, rows: list[dict[str, Any]]) -> None:
@@ -248,53 +266,74 @@ class Protocol:
              "missions.csv": lambda r: self.recorder.append_mission(r),
              "questionnaires.csv": lambda r: self.recorder.append_questionnaire([r])}[file](row)
 
-    # answers: validate, update state; return the value as logged
-    def _answer_consent(self, key, value, rt):
-        if value is not True:
-            raise ValueError("consent: answer True to agree; to decline, withdraw")
-        return True
+    # -- validation: pure; returns the value as it will be logged ---------------------------------------
+    def _validate(self, key: Key, value: Any) -> Any:
+        kind = key[0]
+        if kind == "consent":
+            if value is not True:
+                raise ValueError("consent: answer True to agree; to decline, withdraw")
+            return True
+        if kind in ("site", "practice_site"):
+            if isinstance(value, bool) or value not in (0, 1):
+                raise ValueError(f"choice: must be 0 (no armored robot) or 1 (use it) (got {value!r})")
+            return int(value)
+        if kind in ("rating", "practice_rating", "initial_trust"):
+            return self._rating(value, self.study.model.rating_step, "rating")
+        if kind == "preference":
+            return self._rating(value, self.study.preference_slider.step, "preference")
+        if kind == "questionnaire":
+            return self._valid_questionnaire(self.study.questionnaires[key[2]], value)
+        return None  # instructions, outcomes, breaks: acknowledgements
 
-    def _answer_instructions(self, key, value, rt):
-        return None
+    @staticmethod
+    def _rating(value: Any, step: int, name: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= 100 or value % step:
+            raise ValueError(f"{name}: must be an integer 0..100 in steps of {step} (got {value!r})")
+        return int(value)
 
-    def _answer_break(self, key, value, rt):
-        return None
+    @staticmethod
+    def _valid_questionnaire(inst, value: Any) -> dict[str, list[Any]]:
+        if not isinstance(value, dict):
+            raise ValueError(f"{inst.id}: answer with {{item_id: (response, rt_s)}}")
+        items = inst.to_items()
+        missing = [it.item_id for it in items if it.item_id not in value]
+        unknown = sorted(set(value) - {it.item_id for it in items})
+        if missing or unknown:
+            raise ValueError(f"{inst.id}: " + "; ".join(
+                p for p in (f"unanswered items {', '.join(missing)}" if missing else "",
+                            f"unknown items {', '.join(unknown)}" if unknown else "") if p))
+        clean: dict[str, list[Any]] = {}
+        for it in items:
+            answer = value[it.item_id]
+            response, item_rt = answer if isinstance(answer, (list, tuple)) else (answer, None)
+            item = inst.item(it.item_id)
+            if isinstance(response, bool) or not isinstance(response, (int, np.integer)) or not item.accepts(int(response)):
+                lo, hi = item.response_range
+                raise ValueError(f"{inst.id}.{it.item_id}: response must be an integer in {lo}..{hi} (got {response!r})")
+            clean[it.item_id] = [int(response), None if item_rt is None else float(item_rt)]
+        return clean
 
-    def _answer_practice_site(self, key, value, rt):
-        self._practice["action"] = self._choice(value)
-        return self._practice["action"]
+    # -- commits: update state and write rows for a validated, logged answer ---------------------------
+    def _commit_practice_site(self, key, value, rt):
+        self._practice["action"] = value
 
-    def _answer_practice_outcome(self, key, value, rt):
-        return None
+    def _commit_preference(self, key, value, rt):
+        self._mission.preference = value
 
-    def _answer_practice_rating(self, key, value, rt):
-        return self._rating(value)
-
-    def _answer_preference(self, key, value, rt):
+    def _commit_initial_trust(self, key, value, rt):
         ms = self._mission
-        ms.preference = self._rating(value, self.study.preference_slider.step, "preference")
-        return ms.preference
-
-    def _answer_initial_trust(self, key, value, rt):
-        ms = self._mission
-        ms.initial_trust = self._rating(value)
-        ms.ratings.append(ms.initial_trust)
-        ms.agent.observe_rating(ms.initial_trust)
+        ms.initial_trust = value
+        ms.ratings.append(value)
+        ms.agent.observe_rating(value)
         ms.started_utc = _utc()
-        return ms.initial_trust
 
-    def _answer_site(self, key, value, rt):
+    def _commit_site(self, key, value, rt):
         ms = self._mission
-        ms.action = self._choice(value)
+        ms.action = value
         ms.decision_rt = float("nan") if rt is None else float(rt)
-        return ms.action
 
-    def _answer_outcome(self, key, value, rt):
-        return None
-
-    def _answer_rating(self, key, value, rt):
+    def _commit_rating(self, key, rating, rt):
         ms, (_, m, i) = self._mission, key
-        rating = self._rating(value)
         b, action = ms.belief, ms.action
         d = float(ms.mission.drone_threat[i - 1])
         threat = bool(ms.mission.threat_present[i - 1])
@@ -308,7 +347,7 @@ class Protocol:
         ms.ratings.append(rating)
         ms.agreements += int(action == b.recommendation)
         info = self.recorder.info
-        row = {
+        self._write("trials.csv", [{
             "participant_id": self.participant_id, "session_id": info["session_id"], "run_mode": self.run_mode,
             "mission": m, "strategy": ms.strategy, "site": i, "threat_prior": ms.mission.threat_prior,
             "drone_threat": d, "threat_present": int(threat), "recommendation": b.recommendation, "action": action,
@@ -319,60 +358,21 @@ class Protocol:
             "agent_q_no_robot": b.q_no_robot, "agent_q_robot": b.q_robot, "agent_alpha0": b.alpha0,
             "agent_beta0": b.beta0, "agent_ws": b.ws, "agent_wf": b.wf, "agent_performance": perf,
             "timestamp_utc": _utc(),
-        }
-        self._write("trials.csv", [row])
+        }])
         if not self._replaying:
             self.recorder.append_event("belief", key=list(key), wh_mean=ms.agent.wh_mean, theta=list(ms.agent.theta),
                                        trust_estimate=ms.agent.trust_estimate)
         if i == model.n_sites:
             self._finish_mission()
-        return rating
 
-    def _answer_questionnaire(self, key, value, rt):
+    def _commit_questionnaire(self, key, clean, rt):
         _, m, q = key
         inst = self.study.questionnaires[q]
-        if not isinstance(value, dict):
-            raise ValueError(f"{inst.id}: answer with {{item_id: (response, rt_s)}}")
-        items = inst.to_items()
-        missing = [it.item_id for it in items if it.item_id not in value]
-        unknown = sorted(set(value) - {it.item_id for it in items})
-        if missing or unknown:
-            raise ValueError(f"{inst.id}: " + "; ".join(
-                p for p in (f"unanswered items {', '.join(missing)}" if missing else "",
-                            f"unknown items {', '.join(unknown)}" if unknown else "") if p))
-        clean: dict[str, list[Any]] = {}
-        for it in items:
-            response, item_rt = value[it.item_id] if isinstance(value[it.item_id], (list, tuple)) else (value[it.item_id], None)
-            if isinstance(response, bool) or not isinstance(response, (int, np.integer)) or not inst.item(it.item_id).accepts(int(response)):
-                lo, hi = inst.item(it.item_id).response_range
-                raise ValueError(f"{inst.id}.{it.item_id}: response must be an integer in {lo}..{hi} (got {response!r})")
-            clean[it.item_id] = [int(response), None if item_rt is None else float(item_rt)]
-        strategy = self.strategy_order[m - 1]
         info = self.recorder.info
         self._write("questionnaires.csv", [{
             "participant_id": self.participant_id, "session_id": info["session_id"], "run_mode": self.run_mode,
-            "mission": m, "strategy": strategy, "instrument": inst.id, "item_id": item_id,
+            "mission": m, "strategy": self.strategy_order[m - 1], "instrument": inst.id, "item_id": item_id,
             "response": r, "rt_s": float("nan") if irt is None else irt} for item_id, (r, irt) in clean.items()])
-        return clean
-
-    def _choice(self, value: Any) -> int:
-        if isinstance(value, bool) or value not in (0, 1):
-            raise ValueError(f"choice: must be 0 (no armored robot) or 1 (use it) (got {value!r})")
-        return int(value)
-
-    def _rating(self, value: Any, step: int | None = None, name: str = "rating") -> int:
-        step = step or self.study.model.rating_step
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= 100 or value % step:
-            raise ValueError(f"{name}: must be an integer 0..100 in steps of {step} (got {value!r})")
-        return int(value)
-
-    # side effects of leaving a step: mission start/end and clocks
-    def _after(self, key: Key) -> None:
-        kind = key[0]
-        if kind in ("site", "practice_site"):
-            pass  # clock keeps running through the search
-        if kind in ("outcome",):
-            self._pause_clock()
 
     def _finish_mission(self) -> None:
         ms = self._mission

@@ -1,0 +1,54 @@
+"""A stateless scripted participant for protocol tests: every answer is a function of the step alone, so
+an interrupted and resumed session gets exactly the answers an uninterrupted one gets."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from pathlib import Path
+
+from trustgame.study import steps
+
+VOLATILE = {"session_id", "timestamp_utc", "decision_rt_s", "rating_rt_s", "rt_s", "started_utc", "finished_utc"}
+
+
+def answer(step):
+    if isinstance(step, steps.Consent):
+        return True
+    if isinstance(step, steps.Site):
+        flip = (step.site * 7 + step.header.mission) % 4 == 0
+        return 1 - step.recommendation if flip else step.recommendation
+    if isinstance(step, steps.Preference):
+        return 20 + 20 * step.header.mission
+    if isinstance(step, steps.InitialTrust):
+        return 40 + 10 * step.header.mission
+    if isinstance(step, steps.TrustRating):
+        return ((step.site * 13 + step.header.mission * 5) % 51) * 2
+    if isinstance(step, steps.Questionnaire):
+        return {it.item_id: ((n * 17) % 51 * 2 if it.kind == "slider" else 1 + (n % it.points), 0.5)
+                for n, it in enumerate(step.items)}
+    return None
+
+
+def tiny_study(n_sites: int = 4):
+    from trustgame.study.config import load_study
+
+    study = load_study()
+    model = dataclasses.replace(study.model, n_sites=n_sites, threats=min(2, n_sites))
+    return dataclasses.replace(study, model=model, timing=dataclasses.replace(study.timing, time_scale=0.0))
+
+
+def play(protocol, max_answers: int | None = None) -> int:
+    n = 0
+    while not protocol.finished and (max_answers is None or n < max_answers):
+        protocol.answer(answer(protocol.step))
+        n += 1
+    return n
+
+
+def read_rows(session_dir: Path, name: str, drop_volatile: bool = True) -> list[dict[str, str]]:
+    with open(Path(session_dir) / name, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    if drop_volatile:
+        rows = [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+    return rows

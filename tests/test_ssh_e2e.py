@@ -1,0 +1,351 @@
+"""End to end over real OpenSSH: a participant's key, locked by ``trustgame ssh-config``, logs in to a private
+sshd and plays through a pseudo-terminal; dropping the connection leaves a resumable session.
+
+The harness: a private OpenSSH server on a loopback port and an ``ssh -tt`` client on a pseudo-terminal
+whose screen output the test reads and whose keyboard it types on. Nothing here touches the system's sshd or ~/.ssh: host key, user key, authorized_keys, config and pid file
+all live in a temporary folder; the server listens on 127.0.0.1 only and is killed in ``close``.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import getpass
+import os
+import pty
+import re
+import select
+import shutil
+import signal
+import socket
+import struct
+import subprocess
+import termios
+import time
+from contextlib import redirect_stdout
+from io import StringIO
+from pathlib import Path
+
+import pytest
+
+SSHD_CANDIDATES = ("/usr/sbin/sshd", "/usr/local/sbin/sshd", "/sbin/sshd")
+ANSI = re.compile(rb"\x1b\[[0-9;?<>=!]*[ -/]*[@-~]|\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)|\x1bP[^\x1b]*\x1b\\|\x1b[()][0-9A-Za-z]|\x1b[=>78MDEc]")
+KEYS = {"tab": b"\t", "enter": b"\r", "right": b"\x1b[C", "left": b"\x1b[D", "ctrl+c": b"\x03", "ctrl+q": b"\x11",
+        "escape": b"\x1b", "ctrl+p": b"\x10", "ctrl+b": b"\x02", "ctrl+z": b"\x1a"}
+
+
+def find_sshd() -> str | None:
+    found = shutil.which("sshd")
+    return found or next((p for p in SSHD_CANDIDATES if os.access(p, os.X_OK)), None)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def keygen(path: Path) -> Path:
+    subprocess.run(["ssh-keygen", "-q", "-t", "ed25519", "-N", "", "-C", "test", "-f", str(path)],
+                   check=True, timeout=20, stdin=subprocess.DEVNULL)
+    return path
+
+
+class Sshd:
+    """``sshd -D -e -f <config>`` on 127.0.0.1:<port>, public-key logins checked against ``authorized_keys``."""
+
+    def __init__(self, root: Path, sshd: str):
+        self.root = root
+        self.port = free_port()
+        self.user = getpass.getuser()
+        self.authorized_keys = root / "authorized_keys"
+        self.authorized_keys.write_text("")
+        self.log = root / "sshd.log"
+        keygen(root / "host_key")
+        self.config = root / "sshd_config"
+        self.config.write_text("\n".join([
+            f"Port {self.port}", "ListenAddress 127.0.0.1", f"HostKey {root / 'host_key'}",
+            f"PidFile {root / 'sshd.pid'}", f"AuthorizedKeysFile {self.authorized_keys}", "StrictModes no",
+            "UsePAM no", "PubkeyAuthentication yes", "PasswordAuthentication no", "KbdInteractiveAuthentication no",
+            "PermitRootLogin prohibit-password", "PermitTTY yes", "AllowTcpForwarding no", "X11Forwarding no",
+            "LogLevel VERBOSE", "",
+        ]))
+        if os.geteuid() == 0:
+            Path("/run/sshd").mkdir(mode=0o755, exist_ok=True)  # privilege separation dir sshd insists on
+        self._log_fh = self.log.open("wb")
+        self.proc = subprocess.Popen([sshd, "-D", "-e", "-f", str(self.config)], stdin=subprocess.DEVNULL,
+                                     stdout=self._log_fh, stderr=subprocess.STDOUT)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"sshd exited with {self.proc.returncode}: {self.log.read_text(errors='replace')}")
+            try:
+                with socket.create_connection(("127.0.0.1", self.port), timeout=0.5):
+                    return
+            except OSError:
+                time.sleep(0.1)
+        self.close()
+        raise RuntimeError(f"sshd did not start listening: {self.log.read_text(errors='replace')}")
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+        self._log_fh.close()
+
+
+class PtyClient:
+    """``ssh -tt`` on a pseudo-terminal of ``cols``×``rows``: :meth:`expect` screen text, :meth:`press` keys."""
+
+    def __init__(self, server: Sshd, key: Path, *remote_command: str, cols: int = 100, rows: int = 30):
+        argv = ["ssh", "-tt", "-p", str(server.port), "-i", str(key), "-F", "/dev/null",
+                "-o", "StrictHostKeyChecking=no", "-o", "UserKnownHostsFile=/dev/null", "-o", "BatchMode=yes",
+                "-o", "IdentitiesOnly=yes", "-o", "LogLevel=ERROR", "-o", "ConnectTimeout=10",
+                f"{server.user}@127.0.0.1", *remote_command]
+        self.master, slave = pty.openpty()
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
+        env = {**os.environ, "TERM": "xterm-256color"}
+        self.proc = subprocess.Popen(argv, stdin=slave, stdout=slave, stderr=slave, env=env, start_new_session=True,
+                                     close_fds=True)
+        os.close(slave)
+        self.raw = bytearray()
+        self.mark = 0
+
+    @property
+    def text(self) -> str:
+        return ANSI.sub(b"", bytes(self.raw)).decode("utf-8", errors="replace")
+
+    def _read(self, timeout: float) -> bool:
+        ready, _, _ = select.select([self.master], [], [], timeout)
+        if not ready:
+            return False
+        try:
+            chunk = os.read(self.master, 65536)
+        except OSError:  # EIO: the client has gone
+            chunk = b""
+        if not chunk:
+            time.sleep(timeout)
+            return False
+        self.raw += chunk
+        return True
+
+    def expect(self, text: str, timeout: float = 20.0) -> None:
+        """Wait until ``text`` appears in the output that arrived since the last key press."""
+        deadline = time.monotonic() + timeout
+        while True:
+            if text in ANSI.sub(b"", bytes(self.raw[self.mark:])).decode("utf-8", errors="replace"):
+                return
+            left = deadline - time.monotonic()
+            if left <= 0:
+                tail = self.text[-1500:]
+                raise AssertionError(f"{text!r} did not appear within {timeout} s; screen output ends with:\n{tail}")
+            self._read(min(left, 0.2))
+
+    def drain(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self._read(min(0.05, max(end - time.monotonic(), 0.0)))
+
+    def press(self, *keys: str, gap: float = 0.15) -> None:
+        """Type keys (names from KEYS, or literal characters); later :meth:`expect` looks only at what follows."""
+        self.drain(0.15)  # let the screen that was just drawn finish mounting before typing on it
+        self.mark = len(self.raw)
+        for k in keys:
+            os.write(self.master, KEYS.get(k, k.encode()))
+            self.drain(gap)
+
+    def kill(self) -> None:
+        """Drop the connection the hard way (SIGKILL the client: no SSH disconnect message is sent)."""
+        if self.proc.poll() is None:
+            os.kill(self.proc.pid, signal.SIGKILL)
+        self.proc.wait(timeout=10)
+
+    def close(self) -> None:
+        try:
+            self.kill()
+        finally:
+            try:
+                os.close(self.master)
+            except OSError:
+                pass
+
+
+def wait_for(predicate, timeout: float, what: str, interval: float = 0.1):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(interval)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+# -- fixtures ----------------------------------------------------------------------------------------------
+N_SITES = 3
+
+
+def write_tiny_study(folder: Path) -> Path:
+    """The shipped default study with 3 sites (1 threat) per mission and no waiting, as a study file."""
+    from trustgame.resources import default_study_path
+
+    text = default_study_path().read_text(encoding="utf-8")
+    text = re.sub(r"(?m)^n_sites = \d+", f"n_sites = {N_SITES}", text)
+    text = re.sub(r"(?m)^threats = \d+", "threats = 1", text)
+    text = re.sub(r"(?m)^time_scale = [\d.]+", "time_scale = 0.0", text)
+    path = folder / "tiny.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def sshd(tmp_path_factory):
+    exe = find_sshd()
+    if exe is None or shutil.which("ssh") is None or shutil.which("ssh-keygen") is None:
+        pytest.skip("OpenSSH server/client not installed (CI installs them: apt-get install openssh-server "
+                    "openssh-client)")
+    server = Sshd(tmp_path_factory.mktemp("sshd"), exe)
+    try:
+        yield server
+    finally:
+        server.close()
+
+
+@pytest.fixture
+def participant(sshd, tmp_path):
+    """A fresh user key locked to participant P07 via the real ``trustgame ssh-config`` command."""
+    from trustgame.cli import main
+
+    key = keygen(tmp_path / "id_p07")
+    study = write_tiny_study(tmp_path)
+    sessions = tmp_path / "sessions"
+    out = StringIO()
+    with redirect_stdout(out):
+        rc = main(["ssh-config", "--participant", "P07", "--key", f"{key}.pub", "--study", str(study),
+                   "--sessions-dir", str(sessions)])
+    assert rc == 0
+    sshd.authorized_keys.write_text(out.getvalue())
+    clients: list[PtyClient] = []
+
+    def connect(*command: str) -> PtyClient:
+        client = PtyClient(sshd, key, *command)
+        clients.append(client)
+        return client
+
+    try:
+        yield connect, sessions
+    finally:
+        for c in clients:
+            c.close()
+        # the server side gets SIGHUP and must let go of the participant's lock
+        wait_for(lambda: not list(sessions.glob("real/.locks/*.lock")), 20, "the game to exit after the drop")
+
+
+def session_dir(sessions: Path) -> Path:
+    dirs = [d for d in (sessions / "real").iterdir() if d.is_dir() and not d.name.startswith(".")]
+    assert len(dirs) == 1, dirs
+    return dirs[0]
+
+
+def events(sessions: Path) -> list[dict]:
+    import json
+
+    path = session_dir(sessions) / "events.jsonl"
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def trial_rows(sessions: Path) -> list[dict[str, str]]:
+    import csv
+
+    with (session_dir(sessions) / "trials.csv").open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def play_to_second_site(c: PtyClient) -> None:
+    """Consent, instructions, practice, preference, initial trust, then site 1 of mission 1 by keyboard."""
+    c.expect("Consent to take part")
+    c.press("tab", "enter")
+    c.expect("Page 1 of 4")
+    c.press("right", "right", "right", "right")
+    c.expect("PRACTICE")
+    c.press("y")
+    c.expect("Search of site 1 complete")
+    c.press("enter")
+    c.expect("How much do you trust")
+    c.press("right", "right", "enter")
+    c.expect("what matters more to you")
+    c.press("right", "right", "enter")
+    c.expect("Before the mission starts")
+    c.press("right", "right", "enter")
+    c.expect("Site 1 / 3")
+    c.press("n")
+    c.expect("Search of site 1 complete")
+    c.press("enter")
+    c.expect("How much do you trust")
+    c.press("right", "right", "enter")
+    c.expect("Site 2 / 3")
+
+
+# -- tests -------------------------------------------------------------------------------------------------
+def test_login_starts_the_locked_game(participant) -> None:
+    connect, sessions = participant
+    c = connect()
+    c.expect("Consent to take part")
+    c.expect("I agree to take part")
+    info = wait_for(lambda: list(sessions.glob("real/*/session.json")), 10, "the session folder")
+    assert "P07" in info[0].parent.name
+    # locked: Ctrl+C asks to withdraw instead of quitting, the palette and researcher panel are not there
+    c.press("ctrl+p", "r")
+    c.press("ctrl+c")
+    c.expect("Do you want to stop and withdraw?")
+    assert "researcher panel" not in c.text.lower() and "Search for commands" not in c.text
+    c.press("escape")
+    c.press("tab", "enter")
+    c.expect("Page 1 of 4")
+    assert c.proc.poll() is None  # still connected, still in the game
+
+
+def test_other_command_starts_the_game_instead(participant, tmp_path) -> None:
+    connect, sessions = participant
+    marker = tmp_path / "precious"
+    marker.mkdir()
+    (marker / "data.txt").write_text("keep me")
+    c = connect("rm", "-rf", str(marker), ";", "touch", str(tmp_path / "pwned"))
+    c.expect("Consent to take part")
+    assert (marker / "data.txt").read_text() == "keep me"
+    assert not (tmp_path / "pwned").exists()
+    assert wait_for(lambda: list(sessions.glob("real/*/session.json")), 10, "the session folder")
+
+
+def test_dropped_connection_leaves_a_resumable_session(participant) -> None:
+    connect, sessions = participant
+    c = connect()
+    play_to_second_site(c)
+    assert len(trial_rows(sessions)) == 1
+    c.kill()  # the participant's connection vanishes mid-mission
+    suspend = wait_for(lambda: [e for e in events(sessions) if e["kind"] == "suspend"], 20,
+                       "a suspend event after the drop")
+    assert suspend[-1]["reason"] == "signal SIGHUP"
+    assert suspend[-1]["at_step"] == ["site", 1, 2]
+    wait_for(lambda: not list(sessions.glob("real/.locks/*.lock")), 20, "the lock to be released")
+    import json
+
+    status = json.loads((session_dir(sessions) / "session.json").read_text())["status"]
+    assert status == "in_progress"
+    rows = trial_rows(sessions)
+    assert [(r["participant_id"], r["mission"], r["site"]) for r in rows] == [("P07", "1", "1")]
+
+    c2 = connect()  # the same key again: the same session continues where it stopped
+    c2.expect("Site 2 / 3")
+    resume = [e for e in events(sessions) if e["kind"] == "resume"]
+    assert resume and resume[-1]["at_step"] == ["site", 1, 2]
+    c2.press("y")
+    c2.expect("Search of site 2 complete")
+    c2.press("enter")
+    c2.expect("How much do you trust")
+    c2.press("right", "right", "enter")
+    c2.expect("Site 3 / 3")
+    assert [(r["mission"], r["site"]) for r in trial_rows(sessions)] == [("1", "1"), ("1", "2")]
+    assert len(list((sessions / "real").glob("*/session.json"))) == 1  # resumed, not a second session

@@ -1,0 +1,1 @@
+"""Remote participants: SSH forced-command keys (:mod:`.ssh`) and browser serving (:mod:`.serve`)."""

@@ -1,0 +1,456 @@
+"""Turn a recorded session folder into a replay model: plain frozen dataclasses, no Textual.
+
+The viewer (``trustgame replay``) and its tests read sessions only through :func:`load_session`. Every
+file is opened read-only and nothing is repaired: a torn last line (a process killed mid-write) is
+skipped and reported in :attr:`SessionReplay.notes`, never fixed, so replaying a session can never
+change what was recorded.
+
+Where each value comes from (``design/architecture.md`` §3):
+
+- a completed site's choice, outcome, health, time, ratings and RTs come from ``trials.csv`` (the
+  contract researchers analyse);
+- what the agent believed when it recommended (the posterior over w_h, ŵ, t̂, θ̂, P(follow), both
+  Q-values) comes from the site's ``site_shown`` event, and the agent's trust estimate after the
+  participant's rating from the ``belief`` event that follows it;
+- a site the session was interrupted in (no trials.csv row yet) is rebuilt from its events: shown,
+  chosen, outcome seen, rated — as far as the log goes.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from trustgame.study import schema
+from trustgame.study.recorder import (
+    EVENTS_FILE,
+    MISSIONS_FILE,
+    QUESTIONNAIRES_FILE,
+    SESSION_FILE,
+    TRIALS_FILE,
+    read_events,
+    read_session_info,
+)
+
+REQUIRED_FILES = (SESSION_FILE, EVENTS_FILE, TRIALS_FILE, MISSIONS_FILE, QUESTIONNAIRES_FILE)
+"""A folder missing any of these was not written by the SessionRecorder (codebook.json is optional)."""
+
+STAGE_COMPLETE = "complete"
+STAGE_AWAITING_RATING = "awaiting trust rating"
+STAGE_AWAITING_OUTCOME = "awaiting outcome"
+STAGE_AWAITING_CHOICE = "awaiting choice"
+
+
+# -- the model ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SiteReplay:
+    """One site as the participant met it, and what the agent believed when it recommended."""
+
+    mission: int
+    site: int
+    drone_threat: float | None = None
+    threat_prior: float | None = None
+    belief: Mapping[str, Any] = field(default_factory=dict)
+    """The agent's state at the recommendation (``site_shown`` event): wh_mean, w_r, posterior, grid,
+    alpha0, beta0, ws, wf, trust_estimate, p_follow, q_no_robot, q_robot, d, d_bar, recommendation."""
+    recommendation: int | None = None
+    choice: int | None = None
+    decision_rt_s: float | None = None
+    outcome_shown: bool = False
+    threat_present: bool | None = None
+    """Known only once the outcome was shown (what the participant saw), else None."""
+    health_before: float | None = None
+    health_after: float | None = None
+    time_before: float | None = None
+    time_after: float | None = None
+    trust_before: int | None = None
+    rating: int | None = None
+    rating_rt_s: float | None = None
+    estimate_after: float | None = None
+    """The agent's trust estimate t̂ after it saw this site's rating (``belief`` event)."""
+    wh_after: float | None = None
+    performance: int | None = None
+    shown_utc: str | None = None
+    in_trials_csv: bool = False
+
+    @property
+    def agreed(self) -> bool | None:
+        if self.choice is None or self.recommendation is None:
+            return None
+        return self.choice == self.recommendation
+
+    @property
+    def stage(self) -> str:
+        if self.rating is not None:
+            return STAGE_COMPLETE
+        if self.outcome_shown:
+            return STAGE_AWAITING_RATING
+        if self.choice is not None:
+            return STAGE_AWAITING_OUTCOME
+        return STAGE_AWAITING_CHOICE
+
+    def value(self, key: str) -> float | None:
+        """A number from the agent's belief at this site (None when not logged)."""
+        return _float(self.belief.get(key))
+
+
+@dataclass(frozen=True)
+class QuestionnaireScore:
+    """One instrument after one mission: the mean of its items (how the analysis scores it)."""
+
+    instrument: str
+    title: str
+    scale: str
+    n_items: int
+    n_planned: int | None
+    mean: float | None
+
+
+@dataclass(frozen=True)
+class MissionReplay:
+    position: int
+    strategy: str
+    n_sites: int | None
+    preference: int | None = None
+    initial_trust: int | None = None
+    sites: tuple[SiteReplay, ...] = ()
+    summary: Mapping[str, str] | None = None
+    """The mission's missions.csv row (written when its last site was rated)."""
+    questionnaires: tuple[QuestionnaireScore, ...] = ()
+
+    @property
+    def status(self) -> str:
+        if self.summary is not None:
+            return "completed"
+        if self.sites or self.preference is not None or self.initial_trust is not None:
+            return "in progress"
+        return "not started"
+
+    def site(self, number: int) -> SiteReplay | None:
+        for s in self.sites:
+            if s.site == number:
+                return s
+        return None
+
+    def trajectory(self) -> tuple[list[float | None], list[float | None]]:
+        """Trust ratings and the agent's estimates on a 0..1 scale, indexed by sites completed.
+
+        Index 0 is the initial rating and the estimate the agent formed from it (its t̂ at site 1);
+        index k is the rating given after site k and the agent's t̂ after seeing that rating. Missing
+        values (a site not yet rated) are None, so the two series always have the same length.
+        """
+        last = max((s.site for s in self.sites), default=0)
+        ratings: list[float | None] = [None] * (last + 1)
+        estimates: list[float | None] = [None] * (last + 1)
+        if self.initial_trust is not None:
+            ratings[0] = self.initial_trust / 100.0
+        by_site = {s.site: s for s in self.sites}
+        first = by_site.get(1)
+        if first is not None:
+            estimates[0] = first.value("trust_estimate")
+        for k in range(1, last + 1):
+            s = by_site.get(k)
+            if s is None:
+                continue
+            if s.rating is not None:
+                ratings[k] = s.rating / 100.0
+            est = s.estimate_after
+            nxt = by_site.get(k + 1)
+            if est is None and nxt is not None:
+                est = nxt.value("trust_estimate")
+            estimates[k] = est
+        return ratings, estimates
+
+
+@dataclass(frozen=True)
+class SessionReplay:
+    path: Path
+    info: Mapping[str, Any]
+    missions: tuple[MissionReplay, ...]
+    n_events: int
+    notes: tuple[str, ...] = ()
+    """What a researcher should know: torn lines skipped, suspends/resumes, the withdrawal point."""
+
+    @property
+    def participant_id(self) -> str:
+        return str(self.info.get("participant_id", "?"))
+
+    @property
+    def session_id(self) -> str:
+        return str(self.info.get("session_id", self.path.name))
+
+    @property
+    def run_mode(self) -> str:
+        return str(self.info.get("run_mode", "?"))
+
+    @property
+    def status(self) -> str:
+        return str(self.info.get("status", "?"))
+
+    @property
+    def strategy_order(self) -> tuple[str, ...]:
+        return tuple(self.info.get("strategy_order") or ())
+
+    @property
+    def study_name(self) -> str:
+        cfg = self.info.get("config") or {}
+        return str(self.info.get("study_name") or (cfg.get("study") or {}).get("name") or "?")
+
+    @property
+    def study_version(self) -> str:
+        cfg = self.info.get("config") or {}
+        v = self.info.get("study_version", (cfg.get("study") or {}).get("version"))
+        return "?" if v is None else str(v)
+
+    def mission(self, position: int) -> MissionReplay:
+        return self.missions[position - 1]
+
+
+# -- reading --------------------------------------------------------------------------------------------
+
+def load_session(session_dir: Path | str) -> SessionReplay:
+    """Read a session folder (read-only). ``ValueError`` with one clear sentence if it is not one."""
+    path = Path(session_dir)
+    if not path.exists():
+        raise ValueError(f"{path}: no such folder")
+    if not path.is_dir():
+        raise ValueError(f"{path} is not a folder (give a session folder such as sessions/real/<session>)")
+    if not (path / SESSION_FILE).exists():
+        raise ValueError(f"{path} is not a session folder (no {SESSION_FILE})")
+    try:
+        info = read_session_info(path)
+        missing = [n for n in REQUIRED_FILES if not (path / n).is_file()]
+        if missing:
+            raise ValueError(f"{path} is not a complete session folder: missing {', '.join(missing)}")
+        raw_events = (path / EVENTS_FILE).read_bytes()
+        events = read_events(path)
+        trials, torn_trials = _read_csv(path / TRIALS_FILE, schema.TRIAL_COLUMNS)
+        mission_rows, torn_missions = _read_csv(path / MISSIONS_FILE, schema.MISSION_COLUMNS)
+        q_rows, torn_q = _read_csv(path / QUESTIONNAIRES_FILE, schema.QUESTIONNAIRE_COLUMNS)
+    except OSError as exc:
+        name = Path(exc.filename).name if exc.filename else "a file"
+        raise ValueError(f"{path}: cannot read {name}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: a file is not UTF-8 text ({exc.reason})") from None
+
+    notes: list[str] = []
+    torn_events = _count_torn_lines(raw_events)
+    for name, n in ((EVENTS_FILE, torn_events), (TRIALS_FILE, torn_trials), (MISSIONS_FILE, torn_missions),
+                    (QUESTIONNAIRES_FILE, torn_q)):
+        if n:
+            notes.append(f"{name}: {n} incomplete line{'s' if n > 1 else ''} skipped (torn by an interrupted write)")
+    notes.extend(_session_notes(events))
+    missions = _build_missions(info, events, trials, mission_rows, q_rows)
+    return SessionReplay(path=path, info=info, missions=missions, n_events=len(events), notes=tuple(notes))
+
+
+def _read_csv(path: Path, columns: tuple[str, ...]) -> tuple[list[dict[str, str]], int]:
+    """Rows with every column present; rows cut short (a torn last line) are counted, not returned."""
+    with open(path, newline="", encoding="utf-8") as fh:  # read-only
+        reader = csv.DictReader(fh)
+        rows, torn = [], 0
+        for row in reader:
+            if any(row.get(c) is None for c in columns) or None in row:
+                torn += 1
+                continue
+            rows.append(row)
+    return rows, torn
+
+
+def _count_torn_lines(raw: bytes) -> int:
+    torn = 0
+    for line in raw.split(b"\n"):
+        if not line.strip():
+            continue
+        try:
+            json.loads(line)
+        except ValueError:
+            torn += 1
+    return torn
+
+
+def _float(value: Any) -> float | None:
+    if value is None or value == "" or isinstance(value, bool):
+        return None
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        return None
+    return None if math.isnan(f) else f
+
+
+def _int(value: Any) -> int | None:
+    f = _float(value)
+    return None if f is None else int(round(f))
+
+
+def _key(event: Mapping[str, Any]) -> tuple[Any, ...]:
+    key = event.get("key")
+    return tuple(key) if isinstance(key, list) else ()
+
+
+def _step_name(key: Any) -> str:
+    """A logged step key (["site", 2, 7]) as words: "mission 2, site 7"."""
+    if not isinstance(key, list) or not key:
+        return "an unknown step"
+    kind, *rest = key
+    if kind in ("site", "outcome", "rating") and len(rest) == 2:
+        what = {"site": "choice", "outcome": "outcome", "rating": "trust rating"}[kind]
+        return f"mission {rest[0]}, site {rest[1]} ({what})"
+    if kind == "questionnaire" and len(rest) == 2:
+        return f"mission {rest[0]}, questionnaire {rest[1] + 1}"
+    if rest:
+        return f"{str(kind).replace('_', ' ')} of mission {rest[0]}"
+    return str(kind).replace("_", " ")
+
+
+def _session_notes(events: list[dict[str, Any]]) -> list[str]:
+    notes = []
+    for e in events:
+        kind = e.get("kind")
+        when = str(e.get("utc", ""))[:19].replace("T", " ")
+        if kind == "suspend":
+            notes.append(f"suspended at {_step_name(e.get('at_step'))} ({e.get('reason', '?')}), {when} UTC")
+        elif kind == "resume":
+            notes.append(f"resumed at {_step_name(e.get('at_step'))}, {when} UTC")
+        elif kind == "withdraw":
+            notes.append(f"withdrew at {_step_name(e.get('at_step'))}, {when} UTC")
+    return notes
+
+
+def _planned(info: Mapping[str, Any]) -> tuple[int, int | None, dict[str, dict[str, Any]]]:
+    """(missions, sites per mission, instruments by id) planned by the session's own study config."""
+    cfg = info.get("config") or {}
+    order = list(info.get("strategy_order") or ())
+    n_missions = int((cfg.get("study") or {}).get("missions") or len(order) or 0)
+    n_sites = (cfg.get("model") or {}).get("n_sites")
+    instruments = {q["id"]: q for q in cfg.get("questionnaires") or () if isinstance(q, dict) and "id" in q}
+    return max(n_missions, len(order)), (int(n_sites) if n_sites is not None else None), instruments
+
+
+def _build_missions(info, events, trials, mission_rows, q_rows) -> tuple[MissionReplay, ...]:
+    n_missions, n_sites, instruments = _planned(info)
+    order = list(info.get("strategy_order") or ())
+    planned_missions = {int(m.get("position", j + 1)): m for j, m in enumerate(info.get("missions") or ())
+                        if isinstance(m, dict)}
+    # events by step: the last one wins (a step is logged once; a resumed log never repeats a step)
+    shown: dict[tuple, dict] = {}
+    answers: dict[tuple[str, tuple], dict] = {}
+    beliefs: dict[tuple, dict] = {}
+    for e in events:
+        key, kind = _key(e), e.get("kind")
+        if not key:
+            continue
+        if kind == "site_shown" and key[0] == "site":
+            shown[key[1:]] = e
+        elif kind == "belief" and key[0] == "rating":
+            beliefs[key[1:]] = e
+        elif kind in ("choice", "outcome", "trust_rating", "preference", "initial_trust"):
+            answers[(key[0], key[1:])] = e
+    trial_rows = {(_int(r["mission"]), _int(r["site"])): r for r in trials}
+    missions = []
+    for m in range(1, n_missions + 1):
+        strategy = order[m - 1] if m - 1 < len(order) else "?"
+        plan = planned_missions.get(m, {})
+        site_numbers = sorted({k[1] for k in shown if k[0] == m} | {s for (mm, s) in trial_rows if mm == m}
+                              | {k[1][1] for k in answers if k[0] == "site" and k[1][0] == m})
+        health = _float((info.get("config") or {}).get("model", {}).get("health_start"))
+        sites = []
+        prev: SiteReplay | None = None
+        initial = answers.get(("initial_trust", (m,)))
+        initial_trust = _int(initial.get("value")) if initial else None
+        for i in site_numbers:
+            site = _build_site(m, i, plan, shown.get((m, i)), answers, beliefs.get((m, i)),
+                               trial_rows.get((m, i)), prev, initial_trust, health)
+            sites.append(site)
+            prev = site
+        pref = answers.get(("preference", (m,)))
+        summary = next((r for r in mission_rows if _int(r["mission"]) == m), None)
+        missions.append(MissionReplay(
+            position=m, strategy=strategy, n_sites=n_sites,
+            preference=_int(pref.get("value")) if pref else None, initial_trust=initial_trust,
+            sites=tuple(sites), summary=summary,
+            questionnaires=_scores([r for r in q_rows if _int(r["mission"]) == m], instruments)))
+    return tuple(missions)
+
+
+def _build_site(m: int, i: int, plan: Mapping[str, Any], shown: dict | None, answers, belief_event: dict | None,
+                row: dict[str, str] | None, prev: SiteReplay | None, initial_trust: int | None,
+                health_start: float | None) -> SiteReplay:
+    belief = dict(shown.get("belief") or {}) if shown else {}
+    choice_ev = answers.get(("site", (m, i)))
+    outcome_ev = answers.get(("outcome", (m, i)))
+    rating_ev = answers.get(("rating", (m, i)))
+    drone = [_float(x) for x in plan.get("drone_threat") or ()]
+    threats = list(plan.get("threat_present") or ())
+    if row is not None:  # the recorded contract wins for everything trials.csv holds
+        return SiteReplay(
+            mission=m, site=i, drone_threat=_float(row["drone_threat"]), threat_prior=_float(row["threat_prior"]),
+            belief=belief or _belief_from_row(row), recommendation=_int(row["recommendation"]),
+            choice=_int(row["action"]), decision_rt_s=_float(row["decision_rt_s"]), outcome_shown=True,
+            threat_present=bool(_int(row["threat_present"])), health_before=_float(row["health_before"]),
+            health_after=_float(row["health_after"]), time_before=_float(row["time_before"]),
+            time_after=_float(row["time_after"]), trust_before=_int(row["trust_before"]),
+            rating=_int(row["trust_after"]), rating_rt_s=_float(row["rating_rt_s"]),
+            estimate_after=_float(belief_event.get("trust_estimate")) if belief_event else None,
+            wh_after=_float(belief_event.get("wh_mean")) if belief_event else None,
+            performance=_int(row["agent_performance"]), shown_utc=shown.get("utc") if shown else None,
+            in_trials_csv=True)
+    outcome_shown = outcome_ev is not None
+    rating = _int(rating_ev.get("value")) if rating_ev else None
+    return SiteReplay(
+        mission=m, site=i,
+        drone_threat=_float(shown.get("drone_threat")) if shown else (drone[i - 1] if i - 1 < len(drone) else None),
+        threat_prior=_float(belief.get("d_bar")) if belief else _float(plan.get("threat_prior")),
+        belief=belief, recommendation=_int(belief.get("recommendation")),
+        choice=_int(choice_ev.get("value")) if choice_ev else None,
+        decision_rt_s=_float(choice_ev.get("rt_s")) if choice_ev else None,
+        outcome_shown=outcome_shown,
+        threat_present=bool(threats[i - 1]) if outcome_shown and i - 1 < len(threats) else None,
+        health_before=prev.health_after if prev is not None else health_start,
+        time_before=prev.time_after if prev is not None else 0.0,
+        trust_before=prev.rating if prev is not None else initial_trust,
+        rating=rating, rating_rt_s=_float(rating_ev.get("rt_s")) if rating_ev else None,
+        estimate_after=_float(belief_event.get("trust_estimate")) if belief_event else None,
+        wh_after=_float(belief_event.get("wh_mean")) if belief_event else None,
+        shown_utc=shown.get("utc") if shown else None, in_trials_csv=False)
+
+
+_ROW_BELIEF = {"wh_mean": "agent_wh_mean", "trust_estimate": "agent_trust_estimate", "p_follow": "agent_p_follow",
+               "q_no_robot": "agent_q_no_robot", "q_robot": "agent_q_robot", "alpha0": "agent_alpha0",
+               "beta0": "agent_beta0", "ws": "agent_ws", "wf": "agent_wf", "recommendation": "recommendation",
+               "d": "drone_threat", "d_bar": "threat_prior"}
+"""Belief fields that trials.csv also holds (used when a site's ``site_shown`` event is missing)."""
+
+
+def _belief_from_row(row: Mapping[str, str]) -> dict[str, Any]:
+    return {k: _float(row[c]) for k, c in _ROW_BELIEF.items()}
+
+
+def _scores(rows: list[dict[str, str]], instruments: dict[str, dict[str, Any]]) -> tuple[QuestionnaireScore, ...]:
+    ids = list(dict.fromkeys([*instruments, *(r["instrument"] for r in rows)]))
+    out = []
+    for inst_id in ids:
+        answers = [_float(r["response"]) for r in rows if r["instrument"] == inst_id]
+        answers = [a for a in answers if a is not None]
+        if not answers and inst_id in instruments and not rows:
+            continue  # this mission's questionnaires were not reached
+        spec = instruments.get(inst_id, {})
+        items = spec.get("items") or []
+        kinds = {it.get("type") for it in items}
+        if kinds == {"likert"}:
+            scale = f"1–{max(int(it.get('points', 7)) for it in items)}"
+        elif kinds == {"slider"}:
+            scale = "0–100"
+        else:
+            scale = "mixed" if kinds else "?"
+        out.append(QuestionnaireScore(instrument=inst_id, title=str(spec.get("title", inst_id)), scale=scale,
+                                      n_items=len(answers), n_planned=len(items) or None,
+                                      mean=sum(answers) / len(answers) if answers else None))
+    return tuple(out)

@@ -215,22 +215,20 @@ def simulate_study_batch(config: ModelConfig, n_participants: int, *, seed: int,
     humans = HumanBatch(config, wh, np.asarray(params), np.asarray(uni))
     run = run_missions(config, rows_strategy, rows_mission, humans)
 
-    P = len(people)
-    col = {s: i for i, s in enumerate(STRATEGIES)}
-    out = {k: np.zeros((P, len(STRATEGIES))) for k in
-           ("agreements", "mean_trust", "end_trust", "final_health", "time_spent", "muir", "reliance", "final_wh_mean")}
-    agreements, mean_t, end_t = run.agreements, run.mean_trust, run.end_trust
-    for r, strategy in enumerate(rows_strategy):
-        p, j = divmod(r, n_pos)
-        c = col[strategy]
-        out["agreements"][p, c] = agreements[r]
-        out["mean_trust"][p, c] = mean_t[r]
-        out["end_trust"][p, c] = end_t[r]
-        out["final_health"][p, c] = run.health[r, -1]
-        out["time_spent"][p, c] = run.time_units[r, -1]
-        out["final_wh_mean"][p, c] = run.final_wh_mean[r]
-        rng = questionnaire_rng(seed, p, j + 1)
-        out["muir"][p, c] = np.mean(simulate_questionnaire(rng, end_t[r], ["slider"] * MUIR_ITEMS))
-        out["reliance"][p, c] = np.mean(simulate_questionnaire(rng, end_t[r], ["likert"] * RELIANCE_ITEMS))
+    P, S = len(people), len(STRATEGIES)
+    rows = np.arange(len(rows_strategy))
+    participant, position = np.divmod(rows, n_pos)
+    column = np.array([STRATEGIES.index(s) for s in rows_strategy])
+    per_row = {"agreements": run.agreements, "mean_trust": run.mean_trust, "end_trust": run.end_trust,
+               "final_health": run.health[:, -1], "time_spent": run.time_units[:, -1],
+               "final_wh_mean": run.final_wh_mean}
+    q_rng = questionnaire_rng(seed)  # one stream for the whole batch
+    per_row["muir"] = simulate_questionnaire(q_rng, run.end_trust, ["slider"] * MUIR_ITEMS).mean(axis=1)
+    per_row["reliance"] = simulate_questionnaire(q_rng, run.end_trust, ["likert"] * RELIANCE_ITEMS).mean(axis=1)
+    out = {}
+    for name, values in per_row.items():
+        table = np.zeros((P, S))
+        table[participant, column] = values
+        out[name] = table
     return StudyBatchResult(human_wh=np.array([p.wh for p in people]),
                             order_index=np.array([p.index % len(orders) for p in people]), **out)

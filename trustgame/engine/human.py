@@ -169,19 +169,20 @@ class SimulatedParticipant:
         return int(self._h.observe_and_rate(np.array([threat_present]), np.array([recommendation]))[0])
 
 
-def questionnaire_rng(seed: int, participant: int, position: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence([int(seed), int(participant), int(position), _QUESTIONNAIRE_STREAM]))
+def questionnaire_rng(seed: int, *keys: int) -> np.random.Generator:
+    """The stream for simulated questionnaire answers of ``keys`` (e.g. participant, mission)."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), *map(int, keys), _QUESTIONNAIRE_STREAM]))
 
 
-def simulate_questionnaire(rng: np.random.Generator, end_trust: float, kinds: Sequence[str], points: int = 7,
-                           step: int = 2, noise_slider: float = 12.0, noise_likert: float = 0.8) -> list[int]:
-    """Answers generated from end-of-mission trust (0..1) with noise: sliders 0..100 (step), Likert 1..points."""
-    out = []
-    for kind in kinds:
-        if kind == "slider":
-            v = 100.0 * end_trust + noise_slider * rng.standard_normal()
-            out.append(int(np.clip(np.rint(v / step) * step, 0, 100)))
-        else:
-            v = 1.0 + (points - 1) * end_trust + noise_likert * rng.standard_normal()
-            out.append(int(np.clip(np.rint(v), 1, points)))
-    return out
+def simulate_questionnaire(rng: np.random.Generator, end_trust: float | np.ndarray, kinds: Sequence[str],
+                           points: int = 7, step: int = 2, noise_slider: float = 12.0,
+                           noise_likert: float = 0.8) -> np.ndarray:
+    """Answers generated from end-of-mission trust (0..1) with Gaussian noise: sliders 0..100 (in steps
+    of ``step``), Likert 1..``points``. ``end_trust`` may be an array of R participants → (R, items)."""
+    t = np.atleast_1d(np.asarray(end_trust, float))[:, None]
+    slider = np.array([k == "slider" for k in kinds])[None, :]
+    z = rng.standard_normal((t.shape[0], len(kinds)))
+    s_val = np.clip(np.rint((100.0 * t + noise_slider * z) / step) * step, 0, 100)
+    l_val = np.clip(np.rint(1.0 + (points - 1) * t + noise_likert * z), 1, points)
+    out = np.where(slider, s_val, l_val).astype(int)
+    return out if np.ndim(end_trust) else out[0]

@@ -24,6 +24,8 @@ from trustgame.engine.config import TrustBounds
 _DECREMENT_TOL = 1e-4
 """Stop after a step whose Newton decrement g·H⁻¹·g was below this: by quadratic convergence the
 remaining gap in log-likelihood is then ~1e-9 (measured), far below what moves a recommendation."""
+_FULL_STEP_DECREMENT = 1e-2
+"""Below this Newton decrement a full unclipped step is taken without a line search (quadratic region)."""
 
 
 def ratings_to_trust(rating: ArrayLike, clip: tuple[float, float]) -> np.ndarray:
@@ -126,7 +128,7 @@ def fit(theta0: np.ndarray, t: np.ndarray, n_s: np.ndarray, n_f: np.ndarray, bou
     n_s = np.asarray(n_s, float)
     n_f = np.asarray(n_f, float)
     active = np.arange(theta.shape[0])
-    f_all = -_loglik(theta, lt_all, l1t_all, n_s, n_f)
+    f_all = np.full(theta.shape[0], np.nan)  # −ℓ, computed only for rows that need a line search
     eye = np.eye(4)
     for _ in range(max_iter):
         if active.size == 0:
@@ -146,28 +148,36 @@ def fit(theta0: np.ndarray, t: np.ndarray, n_s: np.ndarray, n_f: np.ndarray, bou
         hm = hm + eye * (1e-10 * np.abs(diag).max(axis=1, keepdims=True)[:, :, None] + 1e-12)
         step = -np.linalg.solve(hm, pg[:, :, None])[:, :, 0]
         step = np.where(free, step, 0.0)
-        # Armijo backtracking on the projection arc; rows are searched independently.
-        new_theta = th.copy()
-        new_f = f.copy()
-        pending = np.arange(th.shape[0])
+        # Newton decrement −g·step: once tiny, the full step just taken lands within ~decrement² of the
+        # optimum (quadratic convergence), so no further gradient evaluation is needed.
+        decrement = -np.sum(pg * step, axis=1)
+        full = th + step
+        new_theta = np.clip(full, lo, hi)
+        new_f = np.full(th.shape[0], np.nan)
+        # In the quadratic region of this concave problem the full, unclipped Newton step is accepted;
+        # elsewhere: Armijo backtracking on the projection arc, each row independently.
+        pending = np.nonzero((decrement > _FULL_STEP_DECREMENT) | np.any(new_theta != full, axis=1))[0]
+        if pending.size:
+            unknown = pending[np.isnan(f[pending])]
+            if unknown.size:
+                f[unknown] = -_loglik(th[unknown], lt[unknown], l1t[unknown], ns[unknown], nf[unknown])
+            new_theta[pending] = th[pending]
+            new_f[pending] = f[pending]
         scale = 1.0
         for _ls in range(30):
+            if pending.size == 0:
+                break
             cand = np.clip(th[pending] + scale * step[pending], lo, hi)
             fc = -_loglik(cand, lt[pending], l1t[pending], ns[pending], nf[pending])
-            decrease = np.sum(g[pending] * (cand - th[pending]), axis=1)
-            ok = fc <= f[pending] + 1e-4 * decrease
+            ok = fc <= f[pending] + 1e-4 * np.sum(g[pending] * (cand - th[pending]), axis=1)
             acc = pending[ok]
             new_theta[acc] = cand[ok]
             new_f[acc] = fc[ok]
             pending = pending[~ok]
-            if pending.size == 0:
-                break
             scale *= 0.5
         moved = np.abs(new_theta - th).max(axis=1) / (1.0 + np.abs(th).max(axis=1))
-        # Newton decrement −g·step: once tiny, the full step just taken lands within ~decrement² of the
-        # optimum (quadratic convergence), so no further gradient evaluation is needed.
-        decrement = -np.sum(pg * step, axis=1)
-        done = (moved <= tol) | (f - new_f <= tol * (1.0 + np.abs(f))) | (decrement <= _DECREMENT_TOL)
+        stalled = ~np.isnan(new_f) & (f - new_f <= tol * (1.0 + np.abs(f)))
+        done = (moved <= tol) | stalled | (decrement <= _DECREMENT_TOL)
         theta[active] = new_theta  # (th and f may be views of these: decide `done` first)
         f_all[active] = new_f
         active = active[~done]

@@ -43,11 +43,12 @@ class SimulatedDriver:
             self._last_rating = self._human.rate(step.last_threat_present, step.last_recommendation)
             return self._last_rating
         if isinstance(step, steps.Questionnaire):
-            rng = questionnaire_rng(self.seed, self.participant.index, step.header.mission * 100 + len(step.instrument))
+            rng = questionnaire_rng(self.seed, self.participant.index, step.header.mission,
+                                    sum(map(ord, step.instrument)))
             kinds = [it.kind for it in step.items]
             answers = simulate_questionnaire(rng, self._last_rating / 100.0, kinds,
                                              points=max((it.points for it in step.items), default=7))
-            return {it.item_id: (a, None) for it, a in zip(step.items, answers)}
+            return {it.item_id: (int(a), None) for it, a in zip(step.items, answers)}
         return None  # Instructions, Outcome, Break: acknowledge
 
 

@@ -151,7 +151,7 @@ async def test_browser_session_is_recorded_and_a_closed_tab_resumes(server) -> N
             await tab.press("tab", "enter")
             await tab.expect("Page 1 of 4")
             await tab.press("right", "right", "right", "right")
-            await tab.expect("PRACTICE")
+            await tab.expect("Drone scan of site 1")
             await tab.press("y")
             await tab.expect("Search of site 1 complete")
             await tab.press("enter")
@@ -160,13 +160,13 @@ async def test_browser_session_is_recorded_and_a_closed_tab_resumes(server) -> N
                 await tab.press("right", "right", "enter")
                 await tab.expect(prompt)
             await tab.press("right", "right", "enter")
-            await tab.expect("Site 1 / 3")
+            await tab.expect("Drone scan of site 1")
             await tab.press("n")
             await tab.expect("Search of site 1 complete")
             await tab.press("enter")
             await tab.expect("How much do you trust")
             await tab.press("right", "right", "right", "enter")  # first key answers 50, then +2, +2
-            await tab.expect("Site 2 / 3")
+            await tab.expect("Drone scan of site 2")
         rows = trials(sessions)
         assert [(r["participant_id"], r["run_mode"], r["mission"], r["site"], r["action"], r["trust_after"])
                 for r in rows] == [("W01", "real", "1", "1", "0", "54")]
@@ -174,11 +174,21 @@ async def test_browser_session_is_recorded_and_a_closed_tab_resumes(server) -> N
         suspend = await wait_until(lambda: [e for e in events(sessions) if e["kind"] == "suspend"], 20, "suspend")
         assert suspend[-1]["at_step"] == ["site", 1, 2]
         await wait_until(lambda: not list(sessions.glob("real/.locks/*.lock")), 20, "the lock to be released")
-        async with http.ws_connect(url) as ws:
+        # the tab's slot (--max-sessions 1) frees once textual-serve has reaped the old process
+        ws = None
+        for _ in range(100):
+            try:
+                ws = await http.ws_connect(url)
+                break
+            except aiohttp.WSServerHandshakeError as exc:
+                assert exc.status == 503
+                await asyncio.sleep(0.1)
+        assert ws is not None, "the closed tab's slot was never freed"
+        async with ws:
             tab = Tab(ws)
             await tab.expect("participant ID")
             await tab.press("W01", "enter")
-            await tab.expect("Site 2 / 3")
+            await tab.expect("Drone scan of site 2")
             assert [e["at_step"] for e in events(sessions) if e["kind"] == "resume"] == [["site", 1, 2]]
     assert len(list(sessions.glob("real/*/session.json"))) == 1
 

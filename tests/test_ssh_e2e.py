@@ -263,13 +263,14 @@ def trial_rows(sessions: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def play_to_second_site(c: PtyClient) -> None:
+def play_to_second_site(c: PtyClient, on_consent: bool = False) -> None:
     """Consent, instructions, practice, preference, initial trust, then site 1 of mission 1 by keyboard."""
-    c.expect("Consent to take part")
+    if not on_consent:
+        c.expect("Consent to take part")
     c.press("tab", "enter")
     c.expect("Page 1 of 4")
     c.press("right", "right", "right", "right")
-    c.expect("PRACTICE")
+    c.expect("Drone scan of site 1")
     c.press("y")
     c.expect("Search of site 1 complete")
     c.press("enter")
@@ -279,13 +280,13 @@ def play_to_second_site(c: PtyClient) -> None:
     c.press("right", "right", "enter")
     c.expect("Before the mission starts")
     c.press("right", "right", "enter")
-    c.expect("Site 1 / 3")
+    c.expect("Drone scan of site 1")
     c.press("n")
     c.expect("Search of site 1 complete")
     c.press("enter")
     c.expect("How much do you trust")
     c.press("right", "right", "enter")
-    c.expect("Site 2 / 3")
+    c.expect("Drone scan of site 2")
 
 
 # -- tests -------------------------------------------------------------------------------------------------
@@ -338,7 +339,7 @@ def test_dropped_connection_leaves_a_resumable_session(participant) -> None:
     assert [(r["participant_id"], r["mission"], r["site"]) for r in rows] == [("P07", "1", "1")]
 
     c2 = connect()  # the same key again: the same session continues where it stopped
-    c2.expect("Site 2 / 3")
+    c2.expect("Drone scan of site 2")
     resume = [e for e in events(sessions) if e["kind"] == "resume"]
     assert resume and resume[-1]["at_step"] == ["site", 1, 2]
     c2.press("y")
@@ -346,6 +347,58 @@ def test_dropped_connection_leaves_a_resumable_session(participant) -> None:
     c2.press("enter")
     c2.expect("How much do you trust")
     c2.press("right", "right", "enter")
-    c2.expect("Site 3 / 3")
+    c2.expect("Drone scan of site 3")
     assert [(r["mission"], r["site"]) for r in trial_rows(sessions)] == [("1", "1"), ("1", "2")]
     assert len(list((sessions / "real").glob("*/session.json"))) == 1  # resumed, not a second session
+
+
+def test_tmux_wrapped_login_survives_a_drop_and_reattaches(sshd, tmp_path) -> None:
+    """With ``--tmux`` the game keeps running when the connection drops; the next login re-attaches to it,
+    and tmux's own keys (C-b c = a new shell) do nothing."""
+    if shutil.which("tmux") is None:
+        pytest.skip("tmux not installed (apt-get install tmux)")
+    from trustgame.cli import main
+    from trustgame.remote.ssh import TMUX_SOCKET
+
+    pid = f"X{os.getpid()}"
+    key = keygen(tmp_path / "id_x")
+    sessions = tmp_path / "sessions"
+    out = StringIO()
+    with redirect_stdout(out):
+        assert main(["ssh-config", "--participant", pid, "--key", f"{key}.pub", "--study",
+                     str(write_tiny_study(tmp_path)), "--sessions-dir", str(sessions), "--tmux"]) == 0
+    sshd.authorized_keys.write_text(out.getvalue())
+    clients: list[PtyClient] = []
+    try:
+        c = PtyClient(sshd, key)
+        clients.append(c)
+        c.expect("Consent to take part")
+        c.press("ctrl+b", "c")  # tmux's "new window" (a shell) if bindings were left on; typed on the consent
+        c.drain(1.0)            # text, where letters and Enter do nothing
+        c.press(*f"touch {tmp_path / 'shell'}", "enter", gap=0.005)
+        c.drain(1.0)
+        assert not (tmp_path / "shell").exists()
+        play_to_second_site(c, on_consent=True)
+        c.kill()
+        time.sleep(1.0)
+        assert not [e for e in events(sessions) if e["kind"] == "suspend"]  # still running inside tmux
+        assert list(sessions.glob("real/.locks/*.lock"))
+        c2 = PtyClient(sshd, key)
+        clients.append(c2)
+        c2.expect("Drone scan of site 2")
+        assert not [e for e in events(sessions) if e["kind"] == "resume"]  # the same live process, not a resume
+        c2.press("n")
+        c2.expect("Search of site 2 complete")
+        c2.press("enter")
+        c2.expect("How much do you trust")
+        c2.press("right", "right", "enter")
+        c2.expect("Drone scan of site 3")
+        assert len(trial_rows(sessions)) == 2
+    finally:
+        for cl in clients:
+            cl.close()
+        # the researcher ends an abandoned tmux session like this; the game gets SIGHUP and suspends
+        subprocess.run(["tmux", "-L", TMUX_SOCKET, "kill-session", "-t", f"trustgame-{pid}"], timeout=10,
+                       capture_output=True)
+    wait_for(lambda: [e for e in events(sessions) if e["kind"] == "suspend"], 20, "suspend after kill-session")
+    wait_for(lambda: not list(sessions.glob("real/.locks/*.lock")), 20, "the lock to be released")

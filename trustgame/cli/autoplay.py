@@ -1,0 +1,107 @@
+"""``trustgame autoplay``: simulated participants play the real Textual app headless, by keys and clicks."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from trustgame.cli import CliError
+from trustgame.cli._common import add_study_args, load_study_arg
+
+HELP = ("Simulated participants play the real game headless (key presses and clicks) and write full "
+        "session folders (sim); run the same --participant again to resume.")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    who = p.add_mutually_exclusive_group()
+    who.add_argument("--participants", type=int, metavar="N", help="number of simulated participants (default 1)")
+    who.add_argument("--participant", metavar="ID",
+                     help="play (or resume) one participant, e.g. auto1_0003 (auto<seed>_<number>)")
+    add_study_args(p, sessions=False)
+    p.add_argument("--time-scale", type=float, default=0.0, metavar="X",
+                   help="multiply the real search waits (default 0: no waiting)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the simulated participants (default 1)")
+    p.add_argument("--out", metavar="DIR", default="sessions", help="sessions folder to write to (default: ./sessions)")
+    p.add_argument("--jobs", type=int, default=1, metavar="J", help="participants played in parallel processes (default 1)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default 0.9)")
+    g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
+    p.add_argument("--input", choices=("mixed", "keyboard", "mouse"), default="mixed",
+                   help="how the simulated person operates the screen (default mixed)")
+    p.add_argument("--stop-after", type=int, metavar="STEPS",
+                   help="close the app after this many answers (the session stays resumable; for testing resume)")
+
+
+def _people(args: argparse.Namespace) -> tuple[int, list[tuple[str, int]]]:
+    """The seed and the (participant ID, 0-based index) pairs to play."""
+    from trustgame.tui.autoplay import autoplay_id, parse_autoplay_id
+
+    if args.participant is not None:
+        seed, index = parse_autoplay_id(args.participant)
+        if args.seed is not None and args.seed != seed:
+            raise CliError(f"--seed {args.seed} contradicts --participant {args.participant} (seed {seed})")
+        return seed, [(args.participant, index)]
+    n = 1 if args.participants is None else args.participants
+    if n < 1:
+        raise CliError(f"--participants: must be ≥ 1 (got {n})")
+    seed = 1 if args.seed is None else args.seed
+    return seed, [(autoplay_id(seed, i), i) for i in range(n)]
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    if args.jobs < 1:
+        raise CliError(f"--jobs: must be ≥ 1 (got {args.jobs})")
+    if args.stop_after is not None and args.stop_after < 0:
+        raise CliError(f"--stop-after: must be ≥ 0 (got {args.stop_after})")
+    seed, todo = _people(args)
+    study = load_study_arg(args, time_scale=args.time_scale)
+
+    from trustgame.cli.simulate import _mission_rows, summary_table
+    from trustgame.engine import sample_participants
+    from trustgame.study.recorder import iter_sessions
+    from trustgame.tui.autoplay import AutoplayTask
+
+    people = sample_participants(max(i for _, i in todo) + 1, seed=seed, human_wh=args.human_wh,
+                                 human_wh_dist=args.human_wh_dist)
+    root = Path(args.out)
+    completed = {s.info.get("participant_id"): s.path for s in iter_sessions(root, ("sim",)) if s.status == "completed"}
+    tasks, done_dirs = [], []
+    for pid, index in todo:
+        if pid in completed:
+            print(f"{pid}: already completed ({completed[pid].name}), not played again", file=sys.stderr)
+            done_dirs.append(completed[pid])
+            continue
+        tasks.append(AutoplayTask(study=study, sessions_root=str(root), participant_id=pid, participant=people[index],
+                                  seed=seed, order=index % len(study.orders), stop_after=args.stop_after,
+                                  hands=args.input))
+    t0 = time.perf_counter()
+    results = _play_all(tasks, args.jobs)
+    errors = [r for r in results if r.error]
+    stopped = [r for r in results if not r.error and not r.completed]
+    done_dirs += [Path(r.session_dir) for r in results if r.completed]
+    print(f"played {len(results) - len(errors)} participant(s) in {time.perf_counter() - t0:.1f} s; "
+          f"{len(done_dirs)} completed session folder(s) under {root / 'sim'}"
+          + (f"; {len(stopped)} stopped early (run again to resume)" if stopped else ""))
+    rows = [row for d in done_dirs for row in _mission_rows(d)]
+    if rows:
+        print(summary_table(rows))
+    if errors:
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise CliError(f"{errors[0].participant_id}: {errors[0].error}{more}")
+    return 0
+
+
+def _play_all(tasks: list, jobs: int) -> list:
+    """Play every task: in this process for one job, else in ``jobs`` worker processes (each its own app)."""
+    from trustgame.tui.autoplay import run_task
+
+    if jobs == 1 or len(tasks) <= 1:
+        return [run_task(t) for t in tasks]
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")  # a clean interpreter per worker: no inherited event loop or locks
+    with ctx.Pool(min(jobs, len(tasks))) as pool:
+        return list(pool.imap_unordered(run_task, tasks))

@@ -115,3 +115,11 @@ def test_missing_key_study_or_executable_is_one_clear_error(pub: Path, tmp_path:
 def test_paths_that_cannot_go_into_the_option_are_refused(pub: Path, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="quote, backslash or control"):
         ssh.play_command("P01", TRUSTGAME, sessions_dir=tmp_path / 'a"b')
+
+
+def test_order_can_be_pre_assigned_and_is_checked_against_the_study(pub: Path, tmp_path: Path, capsys) -> None:
+    assert main(["ssh-config", "--participant", "P01", "--key", str(pub), "--order", "4"]) == 0
+    argv = shlex.split(split_line(capsys.readouterr().out.strip())[1])
+    assert argv[-2:] == ["--order", "4"]
+    assert main(["ssh-config", "--participant", "P01", "--key", str(pub), "--order", "6"]) == 2
+    assert "order" in capsys.readouterr().err

@@ -15,6 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="where session folders are written, made absolute (default: ./sessions)")
     p.add_argument("--trustgame", metavar="PATH",
                    help="the trustgame executable sshd should run (default: this installation's)")
+    p.add_argument("--order", type=int, metavar="K",
+                   help="pre-assign counterbalancing order K (default: least used among completed sessions at start)")
     p.add_argument("--tmux", action="store_true",
                    help="run the game inside tmux so a dropped connection re-attaches to the live session")
     p.add_argument("--truecolor", action="store_true",
@@ -31,9 +33,16 @@ def run(args: argparse.Namespace) -> int:
         if args.study:
             from trustgame.cli._common import load_study_arg
 
-            load_study_arg(args)  # a broken study fails here, not at the participant's first login
+            study = load_study_arg(args)  # a broken study fails here, not at the participant's first login
+        else:
+            from trustgame.study.config import load_study
+
+            study = load_study(None)
+        if args.order is not None:
+            study.order(args.order)  # ValueError naming the allowed range
         line = ssh.authorized_keys_line(args.participant, key, exe, study=args.study,
-                                        sessions_dir=args.sessions_dir, truecolor=args.truecolor, tmux=args.tmux)
+                                        sessions_dir=args.sessions_dir, truecolor=args.truecolor, tmux=args.tmux,
+                                        order=args.order)
     except ValueError as exc:
         raise CliError(str(exc)) from None
     print(line)

@@ -128,9 +128,11 @@ def _absolute(path: Path | str, what: str, must_be_file: bool = False) -> str:
 
 
 def play_command(participant_id: str, trustgame: Path | str, *, study: Path | str | None = None,
-                 sessions_dir: Path | str = "sessions", truecolor: bool = False) -> str:
+                 sessions_dir: Path | str = "sessions", truecolor: bool = False, order: int | None = None) -> str:
     """The shell command that runs one participant's locked game (absolute paths, shell-quoted)."""
     validate_participant_id(participant_id)
+    if order is not None and (isinstance(order, bool) or not isinstance(order, int) or order < 0):
+        raise ValueError(f"--order: must be a counterbalancing order index ≥ 0 (got {order!r})")
     env = dict(LOCALE_ENV)
     if truecolor:
         env["COLORTERM"] = "truecolor"  # SSH does not forward COLORTERM: Textual would assume 256 colours
@@ -139,6 +141,8 @@ def play_command(participant_id: str, trustgame: Path | str, *, study: Path | st
             "--sessions-dir", _absolute(sessions_dir, "--sessions-dir")]
     if study is not None:
         argv += ["--study", _absolute(study, "--study", must_be_file=True)]
+    if order is not None:
+        argv += ["--order", str(order)]  # pre-assigned: participants who play at the same time stay balanced
     return shlex.join(argv)
 
 
@@ -166,9 +170,11 @@ def tmux_command(participant_id: str, command: str) -> str:
 
 
 def forced_command(participant_id: str, trustgame: Path | str, *, study: Path | str | None = None,
-                   sessions_dir: Path | str = "sessions", truecolor: bool = False, tmux: bool = False) -> str:
+                   sessions_dir: Path | str = "sessions", truecolor: bool = False, tmux: bool = False,
+                   order: int | None = None) -> str:
     """What goes inside ``command="…"``: ``exec`` so the game (or tmux) gets sshd's SIGHUP directly."""
-    cmd = play_command(participant_id, trustgame, study=study, sessions_dir=sessions_dir, truecolor=truecolor)
+    cmd = play_command(participant_id, trustgame, study=study, sessions_dir=sessions_dir, truecolor=truecolor,
+                       order=order)
     if tmux:
         cmd = tmux_command(participant_id, cmd)
     return f"exec {cmd}"
@@ -176,9 +182,9 @@ def forced_command(participant_id: str, trustgame: Path | str, *, study: Path | 
 
 def authorized_keys_line(participant_id: str, key: PublicKey, trustgame: Path | str, *,
                          study: Path | str | None = None, sessions_dir: Path | str = "sessions",
-                         truecolor: bool = False, tmux: bool = False) -> str:
+                         truecolor: bool = False, tmux: bool = False, order: int | None = None) -> str:
     """``restrict,pty,command="exec env … trustgame play --participant ID --locked …" TYPE KEY trustgame-ID``."""
     cmd = forced_command(participant_id, trustgame, study=study, sessions_dir=sessions_dir,
-                         truecolor=truecolor, tmux=tmux)
+                         truecolor=truecolor, tmux=tmux, order=order)
     quoted = cmd.replace('"', '\\"')  # sshd's option parser turns \" back into " and nothing else
     return f'{KEY_OPTIONS},command="{quoted}" {key.line(f"trustgame-{participant_id}")}'

@@ -56,7 +56,7 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
                 max_sessions: int = DEFAULT_MAX_SESSIONS) -> Any:
     """A textual-serve ``Server`` for ``command`` that refuses tabs beyond ``max_sessions`` running at once.
 
-    Each tab is a Python process (~40–80 MB), so an unbounded number of tabs could exhaust a small VM; a
+    Each tab is a Python process (~100 MB RSS measured), so an unbounded number of tabs could exhaust a small VM; a
     refused tab gets HTTP 503 and can simply be reloaded later.
     """
     from aiohttp import web

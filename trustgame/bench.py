@@ -77,8 +77,9 @@ def peak_rss_mb() -> float:
     return kb / 1024.0 if sys.platform != "darwin" else kb / 2**20
 
 
-def run(quick: bool = False, only: list[str] | None = None, out=sys.stdout) -> dict[str, float]:
+def run(quick: bool = False, only: list[str] | None = None, out=None) -> dict[str, float]:
     """Compute and print every figure as ``name: value``; peak RSS last."""
+    out = out or sys.stdout
     results = {}
     for name, fn in FIGURES.items():
         if only and name not in only:

@@ -1,0 +1,69 @@
+"""The engine's commands: simulate (full session folders + summary), bench (figures), bad input → exit 2."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from trustgame.cli import main
+from trustgame.resources import default_study_path
+from trustgame.study import schema
+
+
+def tiny_study_file(tmp_path: Path, n_sites: int = 5) -> Path:
+    text = default_study_path().read_text(encoding="utf-8")
+    text = re.sub(r"(?m)^n_sites\s*=.*$", f"n_sites = {n_sites}", text)
+    text = re.sub(r"(?m)^threats\s*=.*$", "threats = 2", text)
+    path = tmp_path / "tiny.toml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["check", str(path)]) == 0
+    return path
+
+
+def test_simulate_writes_contract_folders_and_prints_a_summary(tmp_path, capsys):
+    study = tiny_study_file(tmp_path)
+    out = tmp_path / "sessions"
+    assert main(["simulate", "--participants", "3", "--seed", "5", "--study", str(study), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    folders = sorted(p for p in (out / "sim").iterdir() if not p.name.startswith("."))
+    assert len(folders) == 3
+    orders = []
+    for f in folders:
+        info = json.loads((f / "session.json").read_text())
+        assert info["status"] == "completed" and info["run_mode"] == "sim"
+        orders.append(info["order_index"])
+        for name, cols in schema.CSV_FILES.items():
+            with open(f / name, newline="") as fh:
+                rows = list(csv.DictReader(fh))
+            assert tuple(rows[0]) == cols and {r["run_mode"] for r in rows} == {"sim"}
+        with open(f / "trials.csv", newline="") as fh:
+            assert len(list(csv.DictReader(fh))) == 15
+    assert orders == [0, 1, 2]
+    for strategy in ("non_learner", "non_adaptive_learner", "adaptive_learner"):
+        assert re.search(rf"^{strategy}\s+[\d.]+\s+[\d.]+", text, flags=re.M)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "--participants", "0"], "--participants: must be ≥ 1"),
+    (["simulate", "--human-wh", "1.5", "--participants", "1"], "human-wh: must be a weight in [0, 1]"),
+    (["simulate", "--human-wh-dist", "normal:1", "--participants", "1"], "human-wh-dist"),
+    (["simulate", "--study", "/nonexistent.toml"], "study file not found"),
+    (["bench", "--only", "nope"], "unknown figure"),
+])
+def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "Traceback" not in err and len(err.splitlines()) == 1
+
+
+def test_bench_prints_name_value_figures(capsys):
+    assert main(["bench", "--quick", "--only", "plan_ms_n40", "--only", "mission_ms"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    figures = dict(line.split(": ") for line in lines)
+    assert set(figures) == {"plan_ms_n40", "mission_ms", "peak_rss_mb"}
+    assert all(float(v) > 0 for v in figures.values())

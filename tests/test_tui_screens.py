@@ -13,6 +13,7 @@ from trustgame.tui.screens.entry import EntryScreen
 from trustgame.tui.screens.outcome import OutcomeScreen
 from trustgame.tui.screens.questionnaire import QuestionnaireScreen
 from trustgame.tui.screens.site import SiteScreen
+from trustgame.tui.screens.text_steps import CONSENT_HINT
 from trustgame.tui.widgets import LikertScale, ResearcherPanel, TrustSlider
 
 SIZE = (100, 30)
@@ -25,6 +26,11 @@ SITE = steps.Site(H, 15, 40, 80, 100, 3, 402, 0.786, 1, 21.1, 6.7, belief=BELIEF
 
 def texts(app) -> list[str]:
     return [str(label.content) for label in app.screen.query(Label)]
+
+
+def screen_lines(app) -> list[str]:
+    """What the terminal shows, row by row (all layers composited): catches clipped or covered text."""
+    return [strip.text for strip in app.screen._compositor.render_strips()]
 
 
 def outcome(**kw) -> steps.Outcome:
@@ -116,7 +122,8 @@ async def test_trust_rating_needs_a_value_before_done() -> None:
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         shown = texts(app)
-        assert "Last site: threat 78.6 % · agent recommended USE · you chose USE · threat present · 21.1 s" in shown
+        assert ("Last site: the agent advised using the robot · you used it\n"
+                "drone threat 78.6 % · a threat was present · the search took 21.1 s") in shown
         assert "I don't trust it at all" in shown and "I trust it completely" in shown
         done = app.screen.query_one("#done", Button)
         assert done.disabled
@@ -135,7 +142,7 @@ async def test_preference_slider_practice_tag() -> None:
     app = PreviewApp(pref)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
-        assert "Mission 1 of 3   PRACTICE" in texts(app)
+        assert "Practice site — not recorded" in texts(app)
         slider = app.screen.query_one(TrustSlider)
         dx = slider.content_region.x - slider.region.x
         await pilot.click(slider, offset=(dx + slider.content_size.width - 1, 0))
@@ -250,18 +257,142 @@ async def test_small_terminal_guard_and_recovery() -> None:
 
 async def test_pilot_mode_panel_banner_and_toggle() -> None:
     app = PreviewApp(SITE, pilot=True)
-    async with app.run_test(size=SIZE) as pilot:
+    async with app.run_test(size=WIDE) as pilot:
         await pilot.pause()
         assert str(app.screen.query_one("#pilot-banner").content).startswith("PILOT — data goes to sessions/pilot")
         panel = app.screen.query_one(ResearcherPanel)
-        assert panel.display
+        assert panel.display and not panel.has_class("-overlay")
         content = str(panel.render())
-        for part in ["agent: adaptive_learner", "ŵ_h = 0.71", "P(follow) 0.79", "→ USE", "why: Q(use) exceeds Q(no)"]:
+        for part in ["agent: adaptive_learner", "ŵ_h mean 0.50 · 90% CI 0.05–0.95", "P(follow) 0.79",
+                     "→ recommends USE", "why: Q(use) exceeds Q(no)"]:
             assert part in content, part
+        assert "Hide researcher panel" in screen_lines(app)[-1]
         await pilot.press("r")
         assert not panel.display
+        assert "Show researcher panel" in screen_lines(app)[-1]
         await pilot.press("r")
         assert panel.display
+
+
+WIDE = (120, 30)  # wide enough to dock the panel beside an 80-column participant area
+
+
+async def test_panel_docks_only_beside_80_columns_else_hides_and_r_overlays() -> None:
+    app = PreviewApp(SITE, pilot=True)
+    async with app.run_test(size=WIDE) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        panel = screen.query_one(ResearcherPanel)
+        assert panel.display and screen.query_one("#topbar").region.width == 80
+        await pilot.resize_terminal(100, 30)  # too narrow for both: auto-hidden, the game keeps 100 columns
+        await pilot.pause()
+        assert not panel.display and screen.query_one("#topbar").region.width == 100
+        lines = screen_lines(app)
+        assert "panel hidden (< 120 columns): r shows it" in lines[0]
+        assert "r Show researcher panel" in lines[-1]
+        await pilot.press("r")  # the researcher asks for it: drawn over the game, layout unchanged
+        assert panel.display and panel.has_class("-overlay")
+        assert screen.query_one("#topbar").region.width == 100
+        assert "researcher panel (r)" in screen_lines(app)[0]
+        await pilot.press("r")
+        assert not panel.display
+        await pilot.resize_terminal(*WIDE)  # closed by the researcher: stays closed when there is room
+        await pilot.pause()
+        assert not panel.display
+    app = PreviewApp(SITE, pilot=True)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        panel = app.screen.query_one(ResearcherPanel)
+        assert not panel.display
+        await pilot.resize_terminal(*WIDE)  # auto-hidden only: comes back docked once there is room
+        await pilot.pause()
+        assert panel.display and not panel.has_class("-overlay")
+
+
+async def test_site_screen_fully_usable_at_80x24_in_both_modes() -> None:
+    for pilot_mode in (False, True):
+        app = PreviewApp(SITE, pilot=pilot_mode)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.pause()
+            lines = screen_lines(app)
+            hud = lines[1 if pilot_mode else 0]
+            assert "Mission 2 of 3" in hud and "Site 15 / 40" in hud and "Time 06:42" in hud
+            joined = "\n".join(lines[:-1])  # above the footer
+            for part in ["80 / 100", "78.6 %", "without  6.7 s", "recommends: USE the armored robot",
+                         "Use the armored robot?", "Y  Yes", "N  No"]:
+                assert part in joined, (pilot_mode, part)
+            for button in app.screen.query(Button):
+                assert button.region.right <= 80 and button.region.bottom <= 23, button
+
+
+async def test_practice_site_is_tagged_unmistakably() -> None:
+    practice = steps.Site(steps.MissionHeader(1, 3, practice=True), 1, 1, 100, 100, 0, 0, 0.3, 0,
+                          21.1, 6.7)
+    for size, pilot_mode in (((100, 30), True), ((80, 24), False), (WIDE, True)):
+        app = PreviewApp(practice, pilot=pilot_mode)
+        async with app.run_test(size=size) as pilot:
+            await pilot.pause()
+            hud = screen_lines(app)[1 if pilot_mode else 0]
+            assert "Practice site — not recorded" in hud
+            assert "Site 1 / 1" not in "\n".join(screen_lines(app))
+            assert "recommends: do NOT use the armored robot" in "\n".join(screen_lines(app))
+            assert app.screen.query_one("#top-left").has_class("-practice")
+
+
+SLIDER_SCREENS = [
+    steps.Preference(H, "What matters more to you?", "Only time matters", "Only health matters", 2),
+    steps.InitialTrust(H, "How much do you trust the intelligent agent?", "I don't trust it at all",
+                       "I trust it completely", 2),
+    steps.TrustRating(H, 15, 40, "How much do you trust the intelligent agent's recommendations?",
+                      "I don't trust it at all", "I trust it completely", 2, 0.786, 0, 1, False, 21.1),
+]
+
+
+async def test_slider_anchors_fully_readable_at_every_size_and_mode() -> None:
+    for step in SLIDER_SCREENS:
+        for pilot_mode in (False, True):
+            app = PreviewApp(step, pilot=pilot_mode)
+            async with app.run_test(size=WIDE) as pilot:
+                for size in (WIDE, (100, 30), (80, 24)):
+                    await pilot.resize_terminal(*size)
+                    await pilot.pause()
+                    shown = "\n".join(screen_lines(app))
+                    for anchor in (step.left_label, step.right_label):
+                        assert anchor in shown, (type(step).__name__, size, pilot_mode, anchor)
+                    slider = app.screen.query_one(TrustSlider)
+                    assert slider.content_size.width >= 51  # a cell per value (0..100 step 2)
+
+
+async def test_long_slider_anchors_wrap_instead_of_being_cut() -> None:
+    long_left = "Only the time it takes to search all the sites matters to me"
+    long_right = "Only the health I keep at the end of the mission matters to me"
+    app = PreviewApp(steps.Preference(H, "What matters more to you?", long_left, long_right, 2))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        shown = " ".join(" ".join(line.split()) for line in screen_lines(app))
+        for word in (long_left + " " + long_right).split():
+            assert word in shown, word
+        left, right = app.screen.query(".anchor")
+        assert left.region.right <= right.region.x and right.region.right <= 80
+        assert left.region.height >= 2  # wrapped onto a second line, not truncated
+
+
+async def test_consent_enter_never_agrees_and_footer_shows_the_keys() -> None:
+    app = PreviewApp(steps.Consent("# Consent\nYou may stop at any time."))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        footer = screen_lines(app)[-1]
+        assert "Tab Next button" in footer and "Enter Choose" in footer
+        assert CONSENT_HINT in "\n".join(screen_lines(app))  # on one line at 80 columns
+        await pilot.press("enter")  # focus is in the text: Enter explains, never agrees
+        assert app.answers == []
+        await pilot.press("tab")
+        assert app.focused is app.screen.query_one("#agree", Button)
+        assert "Enter Choose" in screen_lines(app)[-1]  # still shown while a button has focus
+        await pilot.press("tab")
+        assert app.focused is app.screen.query_one("#decline", Button)
+        await pilot.press("shift+tab", "enter")
+        assert app.answers == [True]
 
 
 def test_pilot_mode_refuses_real_sessions() -> None:
@@ -291,3 +422,45 @@ async def test_signal_exits_cleanly_without_a_session() -> None:
         app.handle_signal(signal.SIGHUP)
         await pilot.pause()
     assert app.return_code == 128 + signal.SIGHUP
+
+
+LONG_QUESTIONNAIRE = steps.Questionnaire(
+    H, "reliance", "Relying on the intelligent agent",
+    "Think about the intelligent agent that advised you during the mission you just finished. "
+    "How much do you agree with each statement?",
+    tuple(steps.QuestionItem(f"r{k}", f"I would follow the agent's recommendation even when I was unsure "
+                             f"myself (statement {k}).", "likert", "Strongly disagree", "Strongly agree")
+          for k in range(1, 7))
+    + (steps.QuestionItem("s1", "How much could you count on the agent to do its job?", "slider",
+                          "Not at all", "Completely"),),
+)
+
+
+async def test_questionnaire_text_wraps_and_likert_anchors_stay_whole_at_80x24() -> None:
+    app = PreviewApp(LONG_QUESTIONNAIRE)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        shown = " ".join(" ".join(line.replace("│", " ").split()) for line in screen_lines(app))
+        assert LONG_QUESTIONNAIRE.instructions in shown  # wrapped, never cut at the right edge
+        assert "I would follow the agent's recommendation even when I was unsure myself (statement 1)." in shown
+        assert "Strongly disagree Strongly agree" in shown  # whole words, on one line above the points
+        assert "Tab: next item · sliders: ← → · numbers: ← → then Enter or Space · or click" in shown
+        footer = screen_lines(app)[-1]
+        assert "Tab Next item" in footer
+        likert = app.screen.query(LikertScale).first()
+        left, right = likert.query(".anchor")
+        points = likert.radio_set.region
+        assert left.region.x == points.x and right.region.right == points.right  # anchors over the ends
+        for label in app.screen.query("#q-instructions, .q-text"):
+            assert label.region.right <= 80 - 2
+
+
+async def test_enter_key_is_shown_in_the_footer_on_outcome_and_break() -> None:
+    for step in (outcome(), steps.Break(1, 3, "Take a rest.")):
+        app = PreviewApp(step)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.pause()
+            assert isinstance(app.focused, Button)  # Continue has focus, yet the footer names Enter
+            assert "⏎ Continue" in screen_lines(app)[-1]
+            await pilot.press("enter")
+            assert app.answers == [None]

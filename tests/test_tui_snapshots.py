@@ -19,7 +19,17 @@ def test_snapshot_site(snap_compare) -> None:
 
 
 def test_snapshot_site_pilot_panel(snap_compare) -> None:
-    assert snap_compare(PreviewApp(SITE, pilot=True), terminal_size=SIZE)
+    """Wide enough (120) to dock the panel beside an 80-column participant area."""
+    assert snap_compare(PreviewApp(SITE, pilot=True), terminal_size=(120, 30))
+
+
+def test_snapshot_site_pilot_panel_overlay(snap_compare) -> None:
+    """At 100 columns the panel is auto-hidden; ``r`` draws it over the game without re-laying it out."""
+    assert snap_compare(PreviewApp(SITE, pilot=True), press=["r"], terminal_size=SIZE)
+
+
+def test_snapshot_trust_rating_80x24(snap_compare) -> None:
+    assert snap_compare(PreviewApp(RATING), press=["right"], terminal_size=(80, 24))
 
 
 def test_snapshot_trust_rating_answered(snap_compare) -> None:

@@ -7,11 +7,12 @@ from textual.app import App, ComposeResult
 from textual.widgets import RadioSet
 
 from trustgame.study.steps import MissionHeader, Outcome, TrustRating
-from trustgame.tui.formatting import block_bars, clock, last_interaction_line, outcome_sentence, recommendation_sentence
+from trustgame.tui.formatting import (PRACTICE_TAG, block_bars, clock, last_interaction_lines, mission_title,
+                                      outcome_sentence, recommendation_sentence, site_counter)
 from trustgame.tui.screens.entry import participant_id_problem
 from trustgame.tui.screens.questionnaire import unanswered_message
 from trustgame.tui.widgets import LikertScale, RatingScale, TrustSlider
-from trustgame.tui.widgets.researcher_panel import panel_text
+from trustgame.tui.widgets.researcher_panel import CONTENT_WIDTH, panel_text, posterior_summary
 
 
 class SliderApp(App[None]):
@@ -151,10 +152,21 @@ def test_participant_wording() -> None:
     assert outcome_sentence(Outcome(action=0, threat_present=True, health_lost=10, health=90, **base)) == (
         "A threat was present — you lost 10 health.")
     assert recommendation_sentence(1) == "The intelligent agent recommends: USE the armored robot"
-    assert recommendation_sentence(0) == "The intelligent agent recommends: NOT USE the armored robot"
+    assert recommendation_sentence(0) == "The intelligent agent recommends: do NOT use the armored robot"
     rating = TrustRating(h, 3, 40, "p", "l", "r", 2, 0.786, 1, 0, True, 6.7)
-    assert last_interaction_line(rating) == (
-        "Last site: threat 78.6 % · agent recommended USE · you chose NOT USE · threat present · 6.7 s")
+    assert last_interaction_lines(rating) == (
+        "Last site: the agent advised using the robot · you did not use it",
+        "drone threat 78.6 % · a threat was present · the search took 6.7 s")
+    rating = TrustRating(h, 3, 40, "p", "l", "r", 2, 1.0, 0, 1, False, 21.1)
+    lines = last_interaction_lines(rating)
+    assert lines == ("Last site: the agent advised against the robot · you used it",
+                     "drone threat 100.0 % · no threat was found · the search took 21.1 s")
+    for line in lines:  # no "USE"/"NOT USE" jargon, and each line fits 80 columns minus the body padding
+        assert "USE" not in line and len(line) <= 76
+    assert mission_title(h) == "Mission 1 of 3" and site_counter(h, 3, 40) == "Site 3 / 40"
+    practice = MissionHeader(1, 3, practice=True)
+    assert mission_title(practice) == PRACTICE_TAG == "Practice site — not recorded"
+    assert site_counter(practice, 1, 1) == ""  # no "Site 1 / 1" next to the practice tag
     assert clock(402.9) == "06:42" and clock(-3) == "00:00"
 
 
@@ -169,6 +181,48 @@ def test_helpers_for_panel_entry_and_questionnaire() -> None:
     text = panel_text({"wh_mean": 0.71, "posterior": [0.0, 1.0], "grid": [0.0, 1.0], "trust_estimate": 0.58,
                        "last_rating": 0.62, "alpha0": 41, "beta0": 30, "ws": 18, "wf": 26, "p_follow": 0.79,
                        "q_robot": -3.1, "q_no_robot": -4.6, "reason": "higher Q"}, "adaptive_learner", 1).plain
-    for part in ["agent: adaptive_learner", "ŵ_h = 0.71", "estimate 0.58 · rated 0.62",
-                 "α₀ 41  β₀ 30  w_s 18  w_f 26", "P(follow) 0.79", "Q(use) -3.10  Q(no) -4.60", "→ USE", "why: higher Q"]:
+    for part in ["agent: adaptive_learner", "ŵ_h mean 1.00 · 90% CI 1.00–1.00", "estimate 0.58 · rated 0.62",
+                 "α₀ 41", "β₀ 30", "w_s 18", "w_f 26", "P(follow) 0.79", "Q(use) -3.10   Q(no) -4.60",
+                 "→ recommends USE", "why: higher Q"]:
         assert part in text, part
+    assert "mode" not in text
+
+
+def test_posterior_summary_mean_and_credible_interval() -> None:
+    grid = [i / 20 for i in range(21)]
+    flat = [1.0] * 21
+    mean, lo, hi = posterior_summary(grid, flat)
+    assert mean == pytest.approx(0.5) and (lo, hi) == (0.05, 0.95)  # 5 % and 95 % of 21 equal masses
+    peaked = [0.0] * 21
+    peaked[14], peaked[15], peaked[16] = 0.25, 0.5, 0.25
+    mean, lo, hi = posterior_summary(grid, peaked)
+    assert mean == pytest.approx(0.75) and (lo, hi) == (0.7, 0.8)
+    with pytest.raises(ValueError):
+        posterior_summary(grid, [0.0] * 21)
+
+
+LONG_BELIEF = {"wh_mean": 0.6517, "w_r": 0.6517, "grid": [i / 20 for i in range(21)],
+               "posterior": [0.01 + 0.004 * i for i in range(21)], "trust_estimate": 0.6199, "last_rating": 0.64,
+               "alpha0": 365.13, "beta0": 1223.74, "ws": 20.0, "wf": 0.1, "p_follow": 0.8388,
+               "q_no_robot": -33.9812, "q_robot": -134.2379, "d": 0.3, "d_bar": 0.575,
+               "reason": "go WITHOUT the robot: Q(use) − Q(no) = -100.257 planning adaptive learner with "
+                         "w_r = 0.65, ŵ = 0.65, t̂ = 0.62"}
+
+
+def test_panel_for_learners_and_non_learner_fits_its_width() -> None:
+    from rich.cells import cell_len
+
+    history = [0.5 + 0.01 * k for k in range(40)]
+    for strategy in ("adaptive_learner", "non_adaptive_learner", "non_learner"):
+        belief = dict(LONG_BELIEF, strategy=strategy)
+        if strategy == "non_learner":
+            belief.update(w_r=0.5, wh_mean=0.5, posterior=[1 / 21] * 21)  # a flat prior that never moves
+        text = panel_text(belief, strategy, 0, history, history).plain
+        for line in text.splitlines():
+            assert cell_len(line) <= CONTENT_WIDTH, (strategy, line)
+        assert "Q(use) -134.24   Q(no) -33.98" in text and "→ recommends NOT USE" in text
+        if strategy == "non_learner":
+            assert "ŵ fixed at w_r = 0.50 (no learning)" in text
+            assert "posterior" not in text and "CI" not in text and "mode" not in text
+        else:
+            assert "ŵ_h mean 0.65 · 90% CI 0.15–1.00" in text and "posterior over w_h" in text

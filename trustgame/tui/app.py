@@ -22,8 +22,11 @@ from textual.screen import ModalScreen
 from trustgame.study import steps
 from trustgame.tui.messages import Answered, WithdrawRequested
 from trustgame.tui.screens import EntryScreen, StepScreen, TooSmallScreen, WithdrawDialog, screen_for
-from trustgame.tui.screens.dialogs import too_small
-from trustgame.tui.widgets.researcher_panel import ResearcherPanel
+from trustgame.tui.screens.dialogs import MIN_WIDTH, too_small
+from trustgame.tui.widgets.researcher_panel import PANEL_WIDTH, ResearcherPanel
+
+PANEL_DOCK_WIDTH = MIN_WIDTH + PANEL_WIDTH
+"""From this terminal width on, the researcher panel docks beside a participant area of ≥ MIN_WIDTH."""
 
 if TYPE_CHECKING:
     from trustgame.study.protocol import Protocol
@@ -38,7 +41,9 @@ class TrustGameApp(App[None]):
     BINDINGS = [
         Binding("ctrl+q", "request_withdraw", "Stop", priority=True, show=False),
         Binding("ctrl+c", "request_withdraw", "Stop", priority=True, show=False),
-        Binding("r", "toggle_panel", "Researcher panel"),
+        # one key, two footer captions: only the one that applies is enabled (see check_action)
+        Binding("r", "toggle_panel", "Show researcher panel", id="show-panel"),
+        Binding("r", "hide_panel", "Hide researcher panel", id="hide-panel"),
     ]
 
     def __init__(self, protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
@@ -52,7 +57,9 @@ class TrustGameApp(App[None]):
         if self.pilot and self.run_mode == "real":
             raise ValueError("pilot mode shows the agent's internals: it cannot run a real session (use run mode 'pilot')")
         self.locked = locked
-        self.panel_visible = True
+        self.panel_visible = True  # pilot mode: is the researcher panel shown (docked or as an overlay)?
+        self._panel_docked: bool | None = None  # None until the first layout pass
+        self._panel_auto_hidden = False  # hidden by a narrow terminal, not by the researcher
         self.live_clock = True  # tests turn the site screen's ticking clock off for stable snapshots
         self.suspended = False
         self.last_belief: dict[str, Any] = {}
@@ -95,7 +102,10 @@ class TrustGameApp(App[None]):
         if self.protocol is not None:
             d = Path(self.protocol.session_dir)
             where = f"{d.parent.parent.name}/{d.parent.name}"
-        return f"PILOT — data goes to {where}"
+        banner = f"PILOT — data goes to {where}"
+        if self._panel_auto_hidden:
+            banner += f" · panel hidden (< {PANEL_DOCK_WIDTH} columns): r shows it"
+        return banner
 
     # -- steps → screens ---------------------------------------------------------------------------
     def show_step(self, step: steps.Step) -> None:
@@ -189,6 +199,7 @@ class TrustGameApp(App[None]):
     # -- terminal size -----------------------------------------------------------------------------
     def check_terminal_size(self) -> None:
         """Cover the UI with :class:`TooSmallScreen` below 80×24 and remove it once large enough."""
+        self.apply_panel_layout()
         small = too_small(*self.size)
         showing = any(isinstance(s, TooSmallScreen) for s in self.screen_stack)
         if small and not showing:
@@ -198,17 +209,51 @@ class TrustGameApp(App[None]):
 
     # -- pilot mode --------------------------------------------------------------------------------
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
-        if action == "toggle_panel":
-            return self.pilot
+        if action == "toggle_panel":  # shown as "Show researcher panel" while it is hidden
+            return self.pilot and not self.panel_visible
+        if action == "hide_panel":
+            return self.pilot and self.panel_visible
         return True
+
+    @property
+    def panel_overlay(self) -> bool:
+        """True when the terminal is too narrow to dock the panel: it is then drawn over the game."""
+        return self.size.width < PANEL_DOCK_WIDTH
 
     def action_toggle_panel(self) -> None:
         if not self.pilot:
             return
         self.panel_visible = not self.panel_visible
+        self._panel_auto_hidden = False  # the researcher decided
+        self.apply_panel_layout()
+
+    def action_hide_panel(self) -> None:
+        if self.panel_visible:
+            self.action_toggle_panel()
+
+    def apply_panel_layout(self) -> None:
+        """Dock the panel when main area + panel fit, else auto-hide it (``r`` shows it as an overlay).
+
+        The participant area thus keeps at least ``MIN_WIDTH`` columns of layout whenever the terminal
+        has them. Crossing the width threshold hides the panel (narrowing) or brings an auto-hidden one
+        back (widening); a panel the researcher closed with ``r`` stays closed.
+        """
+        if not self.pilot:
+            return
+        docked = not self.panel_overlay
+        if docked != self._panel_docked:
+            if not docked and self.panel_visible and self._panel_docked is not False:
+                self.panel_visible, self._panel_auto_hidden = False, True
+            elif docked and self._panel_auto_hidden:
+                self.panel_visible, self._panel_auto_hidden = True, False
+            self._panel_docked = docked
         for screen in self.screen_stack:
             for panel in screen.query(ResearcherPanel):
                 panel.display = self.panel_visible
+                panel.set_class(not docked, "-overlay")
+            for banner in screen.query("#pilot-banner"):
+                banner.update(self.pilot_banner)  # type: ignore[attr-defined]
+        self.refresh_bindings()
 
     def _remember_agent_state(self, site: steps.Site) -> None:
         if not self.pilot:

@@ -13,13 +13,29 @@ from trustgame.study.steps import MissionHeader, Outcome, TrustRating
 BLOCKS = " ▁▂▃▄▅▆▇█"
 
 
+PRACTICE_TAG = "Practice site — not recorded"
+"""Top-bar tag of every practice step, so nobody mistakes the practice site for a recorded one."""
+
+
 def choice_word(choice: int) -> str:
-    """``1`` → "USE", ``0`` → "NOT USE" (of the armored robot)."""
+    """``1`` → "USE", ``0`` → "NOT USE": the researcher-facing short form (panel, replay)."""
     return "USE" if choice == 1 else "NOT USE"
 
 
 def recommendation_sentence(recommendation: int) -> str:
-    return f"The intelligent agent recommends: {choice_word(recommendation)} the armored robot"
+    """The site screen's advice, as a participant reads it."""
+    advice = "USE the armored robot" if recommendation == 1 else "do NOT use the armored robot"
+    return f"The intelligent agent recommends: {advice}"
+
+
+def advice_phrase(recommendation: int) -> str:
+    """What the agent advised at a past site, in plain words."""
+    return "the agent advised using the robot" if recommendation == 1 else "the agent advised against the robot"
+
+
+def action_phrase(action: int) -> str:
+    """What the participant did at a past site, in plain words."""
+    return "you used it" if action == 1 else "you did not use it"
 
 
 def percent(p: float) -> str:
@@ -38,7 +54,15 @@ def clock(s: float) -> str:
 
 
 def mission_title(header: MissionHeader) -> str:
+    """Top-bar title: "Mission 2 of 3", or the practice tag on practice steps."""
+    if header.practice:
+        return PRACTICE_TAG
     return f"Mission {header.mission} of {header.n_missions}"
+
+
+def site_counter(header: MissionHeader, site: int, n_sites: int) -> str:
+    """Top-bar "Site 15 / 40"; empty on the practice site (its tag says what it is)."""
+    return "" if header.practice else f"Site {site} / {n_sites}"
 
 
 def outcome_sentence(outcome: Outcome) -> str:
@@ -50,13 +74,15 @@ def outcome_sentence(outcome: Outcome) -> str:
     return f"A threat was present — you lost {outcome.health_lost:g} health."
 
 
-def last_interaction_line(rating: TrustRating) -> str:
-    """One line recalling the site just rated (shown above the trust slider)."""
-    present = "threat present" if rating.last_threat_present else "no threat"
+def last_interaction_lines(rating: TrustRating) -> tuple[str, str]:
+    """Two short lines recalling the site just rated (shown above the trust slider).
+
+    Two lines, each well under 76 characters, so they never wrap mid-phrase at 80 columns.
+    """
+    present = "a threat was present" if rating.last_threat_present else "no threat was found"
     return (
-        f"Last site: threat {percent(rating.last_threat)} · agent recommended "
-        f"{choice_word(rating.last_recommendation)} · you chose {choice_word(rating.last_action)} · "
-        f"{present} · {seconds(rating.last_search_s)}"
+        f"Last site: {advice_phrase(rating.last_recommendation)} · {action_phrase(rating.last_action)}",
+        f"drone threat {percent(rating.last_threat)} · {present} · the search took {seconds(rating.last_search_s)}",
     )
 
 

@@ -1,6 +1,6 @@
 """``StepScreen``: the base of every screen that shows one Protocol step.
 
-It owns what all step screens share: the top bar (mission, PRACTICE tag), the pilot banner and the
+It owns what all step screens share: the top bar (mission, or the practice tag), the pilot banner and the
 researcher panel (pilot mode only), the footer, the terminal-size check, and the *answer-once* guard:
 :meth:`answer` posts :class:`Answered` at most once per screen, so a double key press or a click during
 the hand-off to the next screen can never record a choice twice.
@@ -28,6 +28,8 @@ if TYPE_CHECKING:
 class StepScreen(Screen):
     """Shows ``step``; subclasses implement :meth:`compose_body` and call :meth:`answer`."""
 
+    DEFAULT_CSS = "StepScreen { layers: default overlay; }"  # the researcher panel's overlay layer
+
     TITLE_TEXT = ""
     """Top-bar title for steps outside a mission (consent, break, end)."""
 
@@ -50,6 +52,7 @@ class StepScreen(Screen):
             yield Static(self.game.pilot_banner, id="pilot-banner")
             panel = ResearcherPanel(id="researcher")
             panel.display = self.game.panel_visible
+            panel.set_class(self.game.panel_overlay, "-overlay")
             yield panel
         with Horizontal(id="topbar"):
             yield Label(self.top_left(), id="top-left")
@@ -65,7 +68,7 @@ class StepScreen(Screen):
         header = self.header
         if header is None:
             return self.TITLE_TEXT
-        return mission_title(header) + ("   PRACTICE" if header.practice else "")
+        return mission_title(header)
 
     def top_middle(self) -> str:
         return ""

@@ -15,7 +15,7 @@ from textual.containers import Center, Vertical
 from textual.widgets import Button, Label, ProgressBar
 
 from trustgame.study.steps import Outcome
-from trustgame.tui.formatting import bar, outcome_sentence, seconds
+from trustgame.tui.formatting import bar, outcome_sentence, seconds, site_counter
 from trustgame.tui.screens.base import StepScreen
 
 TICK_S = 0.05
@@ -26,7 +26,7 @@ class OutcomeScreen(StepScreen):
 
     step: Outcome
     BINDINGS = [
-        Binding("enter", "acknowledge", "Continue"),
+        Binding("enter", "acknowledge", "Continue", priority=True),  # priority: shown while the button has focus
         Binding("s", "skip_wait", "Skip wait (pilot)"),
     ]
 
@@ -53,7 +53,7 @@ class OutcomeScreen(StepScreen):
                     yield Button("Continue", id="continue", variant="primary", disabled=True)
 
     def top_middle(self) -> str:
-        return f"Site {self.step.site} / {self.step.n_sites}"
+        return site_counter(self.step.header, self.step.site, self.step.n_sites)
 
     def on_mount(self) -> None:
         if self.searching:

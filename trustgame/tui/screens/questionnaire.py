@@ -11,6 +11,7 @@ import time
 
 from textual import on
 from textual.app import ComposeResult
+from textual.binding import Binding
 from textual.containers import Center, Vertical, VerticalScroll
 from textual.widget import Widget
 from textual.widgets import Button, Label, RadioSet
@@ -32,8 +33,27 @@ def unanswered_message(missing: list[int]) -> str:
     return f"Please answer items {', '.join(nums[:-1])} and {nums[-1]} to continue."
 
 
+def key_hint(items: tuple[QuestionItem, ...]) -> str:
+    """How to answer this page's kinds of item with the keyboard (shown under the instructions).
+
+    A Likert point is only chosen with Enter/Space or a click: the ← → highlight alone is no answer,
+    which participants cannot guess.
+    """
+    kinds = {item.kind for item in items}
+    parts = ["Tab: next item"]
+    if "slider" in kinds:
+        parts.append("sliders: ← →")
+    if "likert" in kinds:
+        parts.append("numbers: ← → then Enter or Space")
+    return " · ".join(parts) + " · or click"
+
+
 class QuestionnaireScreen(StepScreen):
     step: Questionnaire
+    BINDINGS = [
+        Binding("tab", "app.focus_next", "Next item", key_display="Tab"),
+        Binding("shift+tab", "app.focus_previous", "Previous item", key_display="Shift+Tab"),
+    ]
 
     def __init__(self, step: Questionnaire) -> None:
         super().__init__(step)
@@ -49,6 +69,7 @@ class QuestionnaireScreen(StepScreen):
             yield Label(q.title, id="q-title", classes="headline")
             if q.instructions:
                 yield Label(q.instructions, id="q-instructions")
+            yield Label(key_hint(q.items), id="q-keys", classes="hint")
             for k, item in enumerate(q.items, start=1):
                 with Vertical(classes="q-item", id=f"item-{k}"):
                     yield Label(f"Item {k} of {n}", classes="q-counter")

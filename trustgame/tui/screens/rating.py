@@ -13,7 +13,7 @@ from textual.containers import Center, Vertical
 from textual.widgets import Button, Label
 
 from trustgame.study.steps import InitialTrust, Preference, TrustRating
-from trustgame.tui.formatting import last_interaction_line
+from trustgame.tui.formatting import last_interaction_lines, site_counter
 from trustgame.tui.screens.base import StepScreen
 from trustgame.tui.widgets.rating_scale import RatingScale
 from trustgame.tui.widgets.trust_slider import TrustSlider
@@ -73,10 +73,10 @@ class TrustRatingScreen(SliderQuestionScreen):
     step: TrustRating
 
     def compose_context(self) -> ComposeResult:
-        yield Label(last_interaction_line(self.step), id="last-interaction", classes="context")
+        yield Label("\n".join(last_interaction_lines(self.step)), id="last-interaction", classes="context")
 
     def top_middle(self) -> str:
-        return f"Site {self.step.site} / {self.step.n_sites}"
+        return site_counter(self.step.header, self.step.site, self.step.n_sites)
 
     def top_right(self) -> str:
         return "mission timer paused"

@@ -11,7 +11,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, Label
 
 from trustgame.study.steps import Site
-from trustgame.tui.formatting import bar, clock, percent, recommendation_sentence, seconds
+from trustgame.tui.formatting import bar, clock, percent, recommendation_sentence, seconds, site_counter
 from trustgame.tui.screens.base import StepScreen
 
 GAUGE_WIDTH = 24
@@ -59,7 +59,7 @@ class SiteScreen(StepScreen):
         return f"{'Threat probability':<20}{bar(self.step.drone_threat, GAUGE_WIDTH)}  {percent(self.step.drone_threat)}"
 
     def top_middle(self) -> str:
-        return f"Site {self.step.site} / {self.step.n_sites}"
+        return site_counter(self.step.header, self.step.site, self.step.n_sites)
 
     def top_right(self) -> str:
         return f"Time {clock(self.step.mission_clock_s)}"

@@ -13,18 +13,43 @@ from trustgame.tui.messages import WithdrawRequested
 from trustgame.tui.screens.base import StepScreen
 
 
+CONSENT_HINT = "↑ ↓ scroll · Tab goes to the buttons · Enter chooses the highlighted button"
+CONSENT_ENTER_HELP = "Press Tab to move to a button, then Enter to choose it."
+
+
 class ConsentScreen(StepScreen):
-    """The consent text; agreeing answers ``True``, declining goes through the withdraw dialog."""
+    """The consent text; agreeing answers ``True``, declining goes through the withdraw dialog.
+
+    Focus starts in the text, so Enter alone never agrees (no accidental consent): Enter chooses only
+    the *highlighted* button, and on the text it says how to reach one. The footer shows both keys.
+    """
 
     TITLE_TEXT = "Consent"
     step: Consent
+    BINDINGS = [
+        Binding("tab", "app.focus_next", "Next button", key_display="Tab"),
+        Binding("shift+tab", "app.focus_previous", "Previous", show=False),
+        # priority: the footer keeps showing it while a button (whose own Enter is hidden) has focus
+        Binding("enter", "choose", "Choose", key_display="Enter", priority=True),
+    ]
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="body", classes="text-page"):
             yield Markdown(self.step.text, id="consent-text")
+        yield Label(CONSENT_HINT, id="consent-hint", classes="hint")
         with Horizontal(classes="buttons"):
             yield Button("I agree to take part", id="agree", variant="success")
             yield Button("I do not agree", id="decline", variant="default")
+
+    def on_mount(self) -> None:  # (StepScreen.on_mount runs too: Textual calls each class's handler)
+        self.query_one("#body", VerticalScroll).focus()
+
+    def action_choose(self) -> None:
+        focused = self.focused
+        if isinstance(focused, Button):
+            focused.press()
+        else:
+            self.notify(CONSENT_ENTER_HELP, title="Choose a button")
 
     @on(Button.Pressed, "#agree")
     def agree(self) -> None:
@@ -96,7 +121,7 @@ class BreakScreen(StepScreen):
 
     TITLE_TEXT = "Break"
     step: Break
-    BINDINGS = [Binding("enter", "done", "Continue")]
+    BINDINGS = [Binding("enter", "done", "Continue", priority=True)]  # priority: shown while the button has focus
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="body", classes="text-page"):

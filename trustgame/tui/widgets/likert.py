@@ -1,24 +1,29 @@
-"""``LikertScale``: one 1..points item as a horizontal ``RadioSet`` between its anchors.
+"""``LikertScale``: one 1..points item as a horizontal ``RadioSet`` with its anchors on a line above.
 
-A ``RadioSet`` starts with nothing pressed, which is exactly the "unanswered" state we need.
+A ``RadioSet`` starts with nothing pressed, which is exactly the "unanswered" state we need. The
+anchors sit above the row of points — the left one over point 1, the right one right-aligned over the
+last point — each with half the row's width to wrap in: beside the row, at 80 columns, they were
+squeezed into broken fragments ("Strong / ly / disagr / ee").
 """
 
 from __future__ import annotations
 
 from textual.app import ComposeResult
-from textual.containers import Horizontal
+from textual.containers import Horizontal, Vertical
 from textual.widgets import Label, RadioButton, RadioSet
 
 
-class LikertScale(Horizontal):
+class LikertScale(Vertical):
     """``value`` is ``None`` until a point is chosen, then 1..points."""
 
     DEFAULT_CSS = """
-    LikertScale { height: auto; align: center middle; }
+    LikertScale { width: auto; height: auto; }
+    LikertScale > .anchors { width: 100%; height: auto; }
+    LikertScale .anchor { width: 1fr; height: auto; }
+    LikertScale .anchor-left { margin-right: 2; }
+    LikertScale .anchor-right { text-align: right; }
     LikertScale > RadioSet { layout: horizontal; width: auto; height: auto; }
     LikertScale > RadioSet > RadioButton { width: auto; margin: 0 1; }
-    LikertScale > .anchor { width: 1fr; padding: 1 1 0 1; }
-    LikertScale .anchor-left { text-align: right; }
     """
 
     def __init__(self, left_label: str, right_label: str, *, points: int = 7, set_id: str | None = None,
@@ -32,9 +37,10 @@ class LikertScale(Horizontal):
         self.radio_set = RadioSet(*(RadioButton(str(i)) for i in range(1, points + 1)), id=set_id)
 
     def compose(self) -> ComposeResult:
-        yield Label(self.left_label, classes="anchor anchor-left")
+        with Horizontal(classes="anchors"):
+            yield Label(self.left_label, classes="anchor anchor-left")
+            yield Label(self.right_label, classes="anchor anchor-right")
         yield self.radio_set
-        yield Label(self.right_label, classes="anchor anchor-right")
 
     @property
     def value(self) -> int | None:

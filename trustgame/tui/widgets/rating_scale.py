@@ -1,7 +1,10 @@
-"""``RatingScale``: a ``TrustSlider`` between its two anchor labels, with the chosen number below.
+"""``RatingScale``: two anchor labels on their own line, the ``TrustSlider`` below them, then the value.
 
 Used by every 0–100 question (preference, trust ratings, slider questionnaire items) so they look and
-behave the same.
+behave the same. The anchors sit *above* the track — the left one left-aligned over the track's 0 end,
+the right one right-aligned over its 100 end — and each has half the width to wrap in, so both stay
+fully readable at any width the study supports (anchors beside the track got truncated once a
+researcher panel took part of the row).
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ class RatingScale(Vertical):
 
     DEFAULT_CSS = """
     RatingScale { height: auto; }
-    RatingScale > Horizontal { height: auto; }
-    RatingScale .anchor { width: auto; max-width: 26; padding: 0 1; }
-    RatingScale .anchor-left { text-align: right; }
+    RatingScale > .anchors { height: auto; }
+    RatingScale .anchor { width: 1fr; height: auto; }
+    RatingScale .anchor-left { text-align: left; margin-right: 2; }
+    RatingScale .anchor-right { text-align: right; }
+    RatingScale > TrustSlider { width: 100%; }
     RatingScale .rating-value { width: 100%; text-align: center; color: $text-muted; }
     RatingScale .rating-value.-answered { color: $text; text-style: bold; }
     """
@@ -35,10 +40,10 @@ class RatingScale(Vertical):
         self.slider = TrustSlider(step=step, id=slider_id)
 
     def compose(self) -> ComposeResult:
-        with Horizontal():
+        with Horizontal(classes="anchors"):
             yield Label(self.left_label, classes="anchor anchor-left")
-            yield self.slider
             yield Label(self.right_label, classes="anchor anchor-right")
+        yield self.slider
         yield Label(UNANSWERED_HINT, classes="rating-value")
 
     @property

@@ -1,0 +1,214 @@
+"""Autoplay: the bot's key presses and clicks reach the values the simulated participant meant.
+
+Reference = the same SimulatedDriver answering the bare Protocol (no UI). A full autoplay session, an
+interrupted-then-resumed one and a two-process CLI run must write the same choices, ratings and
+questionnaire responses. Sessions are kept small (4 sites per mission) so the suite stays fast.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import random
+from pathlib import Path
+
+import pytest
+
+from trustgame.cli import main
+from trustgame.engine import sample_participants
+from trustgame.study.config import load_study
+from trustgame.study.protocol import Protocol
+from trustgame.study.simdriver import SimulatedDriver, play_through
+from trustgame.tui.autoplay import (AutoplayError, AutoplayTask, autoplay_id, parse_autoplay_id, play_participant,
+                                    replay_driver, slider_key_path)
+from trustgame.tui.widgets.trust_slider import TrustSlider
+
+N_SITES = 4
+N_ITEMS = 4
+SEED = 3
+TRIAL_COLS = ("mission", "strategy", "site", "drone_threat", "threat_present", "recommendation", "action", "agreed",
+              "health_after", "time_after", "trust_before", "trust_after", "agent_wh_mean", "agent_trust_estimate")
+MISSION_COLS = ("mission", "strategy", "order_index", "preference_health", "initial_trust", "end_trust", "mean_trust",
+                "agreements", "final_health", "time_spent", "final_wh_mean")
+QUESTION_COLS = ("mission", "strategy", "instrument", "item_id", "response")
+
+
+def small_study():
+    """The default study (practice, both questionnaires: slider and Likert items) with 4 sites per
+    mission, the first 4 items of each questionnaire and no waiting."""
+    study = load_study()
+    model = dataclasses.replace(study.model, n_sites=N_SITES, threats=2)
+    short = tuple(dataclasses.replace(q, items=q.items[:N_ITEMS]) for q in study.questionnaires)
+    return dataclasses.replace(study, model=model, questionnaires=short,
+                               timing=dataclasses.replace(study.timing, time_scale=0.0))
+
+
+def person(index: int = 0):
+    return sample_participants(index + 1, seed=SEED, human_wh_dist="beta:2,2")[index]
+
+
+def rows(session_dir: Path, name: str, cols: tuple[str, ...]) -> list[tuple[str, ...]]:
+    with open(Path(session_dir) / name, newline="", encoding="utf-8") as fh:
+        return [tuple(r[c] for c in cols) for r in csv.DictReader(fh)]
+
+
+def values(session_dir: Path) -> dict[str, list[tuple[str, ...]]]:
+    return {"trials": rows(session_dir, "trials.csv", TRIAL_COLS),
+            "missions": rows(session_dir, "missions.csv", MISSION_COLS),
+            "questionnaires": rows(session_dir, "questionnaires.csv", QUESTION_COLS)}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> dict[str, list[tuple[str, ...]]]:
+    """What the simulated participant answers through the bare Protocol (no UI)."""
+    root = tmp_path_factory.mktemp("bare")
+    proto = Protocol.start(small_study(), root, autoplay_id(SEED, 0), "sim", order=0)
+    try:
+        play_through(proto, SimulatedDriver(proto.study.model, person(), seed=SEED))
+    finally:
+        proto.close()
+    return values(proto.session_dir)
+
+
+def task(root: Path, **kw) -> AutoplayTask:
+    return AutoplayTask(study=small_study(), sessions_root=str(root), participant_id=autoplay_id(SEED, 0),
+                        participant=person(), seed=SEED, order=0, verbose=False, **kw)
+
+
+def test_autoplay_session_writes_what_the_driver_meant(tmp_path: Path, reference) -> None:
+    result = play_participant(task(tmp_path, hands="mixed"))
+    assert result.completed and not result.resumed and not result.error
+    got = values(Path(result.session_dir))
+    assert len(got["trials"]) == 3 * N_SITES
+    assert len({r[TRIAL_COLS.index("trust_after")] for r in got["trials"]}) > 1  # ratings vary: the bot really moved the slider around
+    assert {r[-1] for r in got["questionnaires"]} - {str(i) for i in range(1, 8)}  # slider items, not only Likert
+    for name in ("trials", "missions", "questionnaires"):
+        assert got[name] == reference[name], name
+    info = json.loads((Path(result.session_dir) / "session.json").read_text())
+    assert info["status"] == "completed" and info["run_mode"] == "sim"
+    assert Path(result.session_dir).parent == tmp_path / "sim"
+
+
+def test_interrupted_autoplay_resumes_to_the_same_session(tmp_path: Path, reference) -> None:
+    first = play_participant(task(tmp_path, stop_after=30, hands="keyboard"))  # stops inside mission 2
+    assert not first.completed and first.answered == 30
+    session_dir = Path(first.session_dir)
+    assert json.loads((session_dir / "session.json").read_text())["status"] == "in_progress"
+    assert 0 < len(rows(session_dir, "trials.csv", TRIAL_COLS)) < 3 * N_SITES
+
+    # another participant's brain (other seed) does not fit the recorded answers: refused, not mixed
+    proto = Protocol.start(small_study(), tmp_path, autoplay_id(SEED, 0), "sim")
+    try:
+        with pytest.raises(AutoplayError, match="answered"):
+            replay_driver(proto, person(), seed=SEED + 1)
+    finally:
+        proto.close()
+
+    second = play_participant(task(tmp_path, hands="mouse"))
+    assert second.resumed and second.completed
+    assert Path(second.session_dir) == session_dir  # the same folder, finished
+    got = values(session_dir)
+    for name in ("trials", "missions", "questionnaires"):
+        assert got[name] == reference[name], name
+
+
+def test_slider_key_paths_reach_every_value() -> None:
+    """The planned keys, applied with the slider's own rules, land on every target (few presses)."""
+    slider = TrustSlider(step=2)
+    big = max(slider.step, round(slider.BIG_STEP / slider.step) * slider.step)
+    moves = {"right": slider.step, "left": -slider.step, "pageup": big, "pagedown": -big}
+    for start in (None, 0, 38, 100):
+        for target in range(0, 101, 2):
+            slider.set_reactive(TrustSlider.value, start)
+            path = slider_key_path(slider, target)
+            value = start
+            for key in path:
+                if key in ("home", "end"):
+                    value = slider.minimum if key == "home" else slider.maximum
+                elif value is None:
+                    value = slider.midpoint
+                else:
+                    value = slider.validate_value(value + moves[key])
+            assert value == target, (start, target, path)
+            assert len(path) <= 8
+
+
+def test_autoplay_ids() -> None:
+    assert autoplay_id(1, 0) == "auto1_0001"
+    assert parse_autoplay_id("auto12_0034") == (12, 33)
+    for bad in ("P01", "auto1_0000", "auto_1"):
+        with pytest.raises(ValueError):
+            parse_autoplay_id(bad)
+
+
+def write_study(path: Path) -> Path:
+    """Two missions of two sites, one Likert questionnaire: the smallest study the CLI can play."""
+    path.write_text("""
+[study]
+name = "autoplay-mini"
+version = "1"
+seed = 5
+missions = 2
+strategies = ["non_learner", "adaptive_learner"]
+
+[counterbalancing]
+design = "latin"
+
+[model]
+n_sites = 2
+threat_rate = 0.5
+
+[timing]
+time_scale = 0.0
+
+[practice]
+enabled = false
+
+[text]
+consent = "text/consent.md"
+instructions = ["text/instructions_1_mission.md"]
+break = "text/break.md"
+end = "text/end.md"
+
+[questionnaires]
+after_mission = ["questionnaires/reliance_intentions.toml"]
+""", encoding="utf-8")
+    return path
+
+
+def test_cli_two_jobs_write_two_complete_folders(tmp_path: Path, capfd) -> None:
+    study = write_study(tmp_path / "mini.toml")
+    out = tmp_path / "sessions"
+    code = main(["autoplay", "--participants", "2", "--jobs", "2", "--study", str(study), "--out", str(out),
+                 "--seed", "4", "--input", "keyboard"])
+    captured = capfd.readouterr()
+    assert code == 0, captured.err
+    folders = sorted((out / "sim").glob("*_auto4_*"))
+    assert [f.name.split("_")[1] + "_" + f.name.split("_")[2] for f in folders] == ["auto4_0001", "auto4_0002"]
+    for folder in folders:
+        assert json.loads((folder / "session.json").read_text())["status"] == "completed"
+        assert len(rows(folder, "trials.csv", TRIAL_COLS)) == 2 * 2
+        assert len(rows(folder, "questionnaires.csv", QUESTION_COLS)) == 2 * 6
+    assert "non_learner" in captured.out and "adaptive_learner" in captured.out  # the summary table
+    assert "auto4_0001: completed" in captured.err and "auto4_0002: completed" in captured.err  # progress
+    # running it again plays nobody twice
+    assert main(["autoplay", "--participants", "2", "--study", str(study), "--out", str(out), "--seed", "4"]) == 0
+    assert len(list((out / "sim").glob("*_auto4_*"))) == 2
+    assert "already completed" in capfd.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--participants", "0"], "--participants"),
+    (["--jobs", "0"], "--jobs"),
+    (["--participant", "P01"], "autoplay IDs look like"),
+    (["--participant", "auto2_0001", "--seed", "3"], "contradicts"),
+    (["--time-scale", "-1"], "--time-scale"),
+    (["--study", "no/such/file.toml"], "study file not found"),
+    (["--human-wh", "1.5"], "human-wh"),
+])
+def test_bad_arguments_exit_2_with_one_line(tmp_path: Path, capsys, argv: list[str], message: str) -> None:
+    assert main(["autoplay", "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "sim").exists() or not any((tmp_path / "sim").glob("*_auto*"))

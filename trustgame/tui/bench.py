@@ -1,0 +1,60 @@
+"""UI benchmark figures for ``trustgame bench``, measured by the autoplay bot on the real app, headless.
+
+``tui_keypress_ms``: median time from the key press that answers a step (Y/N on a site, Enter on an
+outcome, a rating, the preference, a break) to the next step's screen being up and laid out.
+``tui_session_s``: one full session (3 missions × 40 sites, questionnaires, time_scale 0) by keyboard
+and mouse; with ``quick`` the missions have 10 sites and the time is scaled by 40/10 (an upper bound:
+the fixed part — consent, questionnaires, breaks — is scaled too).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import statistics
+import tempfile
+
+from trustgame.bench import register
+
+SESSION_SITES = 40
+QUICK_SITES = 10
+KEYPRESS_STEPS = {"Site", "Outcome", "TrustRating", "Preference", "InitialTrust", "Break"}
+
+
+def _study(n_sites: int):
+    from trustgame.study.config import load_study
+
+    study = load_study()
+    model = study.model
+    if isinstance(model.threats, int):  # keep the threat share when the mission is shortened
+        model = dataclasses.replace(model, threats=round(model.threats * n_sites / model.n_sites))
+    model = dataclasses.replace(model, n_sites=n_sites)
+    return dataclasses.replace(study, model=model, timing=dataclasses.replace(study.timing, time_scale=0.0))
+
+
+def play(n_sites: int, hands: str):
+    """One autoplay session of the default study cut to ``n_sites`` per mission (an AutoplayResult)."""
+    from trustgame.engine import sample_participants
+    from trustgame.tui.autoplay import AutoplayError, AutoplayTask, autoplay_id, play_participant
+
+    person = sample_participants(1, seed=1)[0]
+    with tempfile.TemporaryDirectory(prefix="trustgame-bench-") as root:
+        result = play_participant(AutoplayTask(study=_study(n_sites), sessions_root=root,
+                                               participant_id=autoplay_id(1, 0), participant=person, seed=1,
+                                               order=0, hands=hands, verbose=False))  # type: ignore[arg-type]
+    if not result.completed:
+        raise AutoplayError("the benchmark session did not complete")
+    return result
+
+
+@register("tui_keypress_ms")
+def tui_keypress_ms(quick: bool) -> float:
+    """Median ms from an answering key press to the next screen shown (keyboard-only session)."""
+    result = play(3 if quick else 10, "keyboard")
+    return 1e3 * statistics.median(s for kind, s in result.latencies if kind in KEYPRESS_STEPS)
+
+
+@register("tui_session_s")
+def tui_session_s(quick: bool) -> float:
+    """Seconds for a full 3 × 40-site session played by keys and clicks (quick: 10 sites, scaled ×4)."""
+    n = QUICK_SITES if quick else SESSION_SITES
+    return play(n, "mixed").seconds * SESSION_SITES / n

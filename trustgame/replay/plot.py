@@ -62,7 +62,7 @@ def _segment(x0: int, y0: int, x1: int, y1: int) -> list[tuple[int, int]]:
 
 def plot_columns(width: int) -> int:
     """Character cells of the plot area in a chart ``width`` cells wide."""
-    return max(1, width - Y_LABEL_WIDTH - 1)
+    return max(1, width - Y_LABEL_WIDTH)
 
 
 def x_at_column(column: int, width: int, n: int) -> int:

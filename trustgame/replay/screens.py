@@ -108,12 +108,14 @@ class ReplayScreen(Screen[None]):
         self.query_one("#scores", Static).update(scores_text(self.session, number))
 
     def select_mission(self, number: int) -> None:
-        if not 1 <= number <= len(self.session.missions) or number == self.mission_no:
+        """Show mission ``number`` (keys, tabs); the tab strip follows."""
+        if not 1 <= number <= len(self.session.missions):
             return
-        self._load_mission(number, start_at=None)
+        if number != self.mission_no:
+            self._load_mission(number, start_at=None)
         tabs = self.query_one(Tabs)
         if tabs.active != f"mission-{number}":
-            tabs.active = f"mission-{number}"
+            tabs.active = f"mission-{number}"  # its TabActivated is then a no-op (same mission)
 
     def show_site(self, index: int) -> None:
         """Show the ``index``-th recorded site of the current mission (clamped) in every panel."""
@@ -164,8 +166,11 @@ class ReplayScreen(Screen[None]):
 
     @on(Tabs.TabActivated, "#missions")
     def _tab_activated(self, event: Tabs.TabActivated) -> None:
-        if event.tab is not None and event.tab.id:
-            self.select_mission(int(event.tab.id.rsplit("-", 1)[1]))
+        if event.tab is None or not event.tab.id or event.tabs.active != event.tab.id:
+            return  # stale: another tab was activated since (e.g. the default first tab at start-up)
+        number = int(event.tab.id.rsplit("-", 1)[1])
+        if number != self.mission_no:
+            self._load_mission(number, start_at=None)
 
     @on(DataTable.RowHighlighted, "#sites")
     def _row_highlighted(self, event: DataTable.RowHighlighted) -> None:

@@ -69,13 +69,23 @@ def test_next_order_counts_only_completed_real_sessions_of_this_study(tmp_path):
     _session(tmp_path, other_version, 1, "completed")
     other_name = replace(study, name="another-study")
     _session(tmp_path, other_name, 1, "completed")
-    assert next_order_index(tmp_path, study) == 1
+    # orders 1..5 are equally least used; the session still running with order 1 breaks the tie
+    assert next_order_index(tmp_path, study) == 2
     for k in range(1, 6):
         _session(tmp_path, study, k, "completed", pid=f"P{k + 1}")
-    assert next_order_index(tmp_path, study) == 0  # all used once: tie → lowest index
+    assert next_order_index(tmp_path, study) == 0  # all used once: tie → fewest running → lowest index
     _session(tmp_path, study, 0, "completed", pid="P7")
     _session(tmp_path, study, 2, "completed", pid="P8")
-    assert next_order_index(tmp_path, study) == 1  # least used, lowest index
+    assert next_order_index(tmp_path, study) == 3  # least used (1, 3, 4, 5); 1 has one running
+
+
+def test_concurrent_starts_spread_over_orders_but_stale_in_progress_sessions_do_not_count(tmp_path):
+    study = load_study()
+    for k in range(3):
+        _session(tmp_path, study, k, "in_progress", pid=f"R{k}")
+    assert next_order_index(tmp_path, study) == 3
+    stale = replace(study, resume=replace(study.resume, max_age_hours=0.0))
+    assert next_order_index(tmp_path, stale) == 0
 
 
 def test_twelve_participants_get_each_williams_order_twice(tmp_path):

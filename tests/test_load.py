@@ -2,8 +2,9 @@
 logins or browser tabs would be), playing whole sessions through the real Protocol and Recorder.
 
 Checks that every session completes with exactly its own rows (no lost, duplicated or mixed rows), that no
-lock is left behind, and what counterbalancing does: sequential sessions cycle through all orders, while
-sessions *started* at the same moment all see the same completed-session counts and get the same order.
+lock is left behind, and what counterbalancing does: sequential sessions cycle through all orders, and
+sessions *started* at the same moment get different orders (assignment is serialised and running sessions
+break ties between equally used orders).
 
 Also a script for measuring: ``python tests/test_load.py [--study FILE] [-n 8]`` prints wall time and
 per-session times (the default study: 3 missions × 40 sites).
@@ -117,9 +118,9 @@ def test_eight_concurrent_participants_one_sessions_folder(tmp_path: Path) -> No
         assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # one writer per log, no interleaving
     assert seen == {f"L{i:02d}" for i in range(1, N + 1)}
     assert not list(root.glob("real/.locks/*.lock"))
-    # Started together, all eight saw zero completed sessions: all got order 0 (the least-used-completed
-    # rule cannot balance sessions that run at the same time; see docs/remote.md).
-    assert Counter(r["order"] for r in results) == {0: N}
+    # Started together: with no completed session yet, running sessions break the ties, so the eight
+    # cover all six orders (0..5, then 0 and 1 again).
+    assert Counter(r["order"] for r in results) == Counter(k % 6 for k in range(N))
 
 
 def test_sequential_real_sessions_cycle_through_all_six_orders(tmp_path: Path) -> None:

@@ -190,7 +190,7 @@ def test_the_same_participant_cannot_run_twice_at_once_or_redo_a_real_session(tm
         Protocol.start(study, tmp_path, "P01", "real")
     play(first)
     first.close()
-    with pytest.raises(ValueError, match="already has a completed real session"):
+    with pytest.raises(ValueError, match=r"already has a real session \(completed"):
         Protocol.start(study, tmp_path, "P01", "real")
     again = Protocol.start(study, tmp_path, "P01", "pilot")  # pilot IDs may be reused
     again.close()
@@ -301,3 +301,24 @@ def test_simulated_driver_plays_a_whole_session(tmp_path):
     assert end.completed
     q = read_rows(proto.session_dir, "questionnaires.csv")
     assert {r["instrument"] for r in q} == {i.id for i in study.questionnaires}
+
+
+def test_a_session_interrupted_longer_than_the_resume_limit_is_closed_not_resumed(tmp_path):
+    import dataclasses
+
+    study = tiny_study()
+    study = dataclasses.replace(study, resume=dataclasses.replace(study.resume, max_age_hours=0.0))
+    old = Protocol.start(study, tmp_path, "A1", "pilot", order=0)
+    play(old, max_answers=12)
+    old.close()
+    new = Protocol.start(study, tmp_path, "A1", "pilot", order=0)
+    assert new.session_dir != old.session_dir and new.progress[0] == 0
+    info = json.loads((old.session_dir / "session.json").read_text())
+    assert info["status"] == "aborted"
+    assert len(read_rows(old.session_dir, "trials.csv")) == 1  # data kept
+    new.close()
+    with pytest.raises(ValueError, match=r"already has a real session \(aborted"):
+        real = Protocol.start(study, tmp_path, "A2", "real", order=0)
+        play(real, max_answers=12)
+        real.close()
+        Protocol.start(study, tmp_path, "A2", "real")

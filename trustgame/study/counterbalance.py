@@ -57,16 +57,22 @@ def orders(design: str, strategies: Sequence[str]) -> list[tuple[str, ...]]:
     return [tuple(strategies[i] for i in row) for row in rows]
 
 
-def completed_order_counts(sessions_root: Path, study_name: str, study_version: str,
-                           n_orders: int) -> Counter[int]:
-    """How often each order index was used by completed real sessions of this study name and version."""
+def order_counts(sessions_root: Path, study_name: str, study_version: str, n_orders: int,
+                 status: str = "completed", max_age_hours: float | None = None) -> Counter[int]:
+    """How often each order index was used by real sessions of this study name and version with this
+    status (and, if given, last updated within ``max_age_hours``)."""
+    from datetime import datetime, timedelta, timezone
+
     from trustgame.study.recorder import iter_sessions
 
+    cutoff = None if max_age_hours is None else datetime.now(timezone.utc) - timedelta(hours=max_age_hours)
     counts: Counter[int] = Counter({k: 0 for k in range(n_orders)})
     for s in iter_sessions(sessions_root, ("real",)):
-        if s.info.get("run_mode") != "real" or s.status != "completed":
+        if s.info.get("run_mode") != "real" or s.status != status:
             continue
         if s.study_name != study_name or s.study_version != str(study_version):
+            continue
+        if cutoff is not None and _updated(s.info) < cutoff:
             continue
         k = s.info.get("order_index")
         if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < n_orders:
@@ -74,8 +80,31 @@ def completed_order_counts(sessions_root: Path, study_name: str, study_version: 
     return counts
 
 
+def completed_order_counts(sessions_root: Path, study_name: str, study_version: str,
+                           n_orders: int) -> Counter[int]:
+    """How often each order index was used by completed real sessions of this study name and version."""
+    return order_counts(sessions_root, study_name, study_version, n_orders)
+
+
+def _updated(info: dict) -> "datetime":
+    from datetime import datetime, timezone
+
+    stamp = str(info.get("updated_utc") or info.get("created_utc") or "")
+    try:
+        return datetime.fromisoformat(stamp.replace("Z", "+00:00"))
+    except ValueError:
+        return datetime.min.replace(tzinfo=timezone.utc)
+
+
 def next_order_index(sessions_root: Path, study: "StudyConfig") -> int:
-    """The least-used order among completed real sessions of ``study``; ties → lowest index."""
+    """The least-used order among *completed* real sessions of ``study``.
+
+    Ties are broken by the number of real sessions of each order still in progress (started within the
+    study's resume limit), then by the lowest index — so participants who start at the same time get
+    different orders, while only completed sessions decide the balance (abandoned ones never do).
+    """
     n = len(study.orders)
     counts = completed_order_counts(sessions_root, study.name, study.version, n)
-    return min(range(n), key=lambda k: (counts[k], k))
+    running = order_counts(sessions_root, study.name, study.version, n, status="in_progress",
+                           max_age_hours=study.resume.max_age_hours)
+    return min(range(n), key=lambda k: (counts[k], running[k], k))

@@ -136,7 +136,10 @@ EVENT_TYPES: dict[str, str] = {
     "withdraw": "The participant withdrew; the session ends early",
     "end": "The session ended",
     "resume": "The session was resumed from its event log after an interruption",
-    "belief": "The agent's internal state after an update (pilot panel and replay)",
+    "belief": "The agent's internal state after an update after each site (wh_mean, theta, trust_estimate)",
+    "start": "A new session started (order_index, strategy_order)",
+    "suspend": "The process stopped mid-session (signal, closed window or connection); resumable",
+    "abort": "An interrupted session was not resumed within the study's resume limit; data kept",
 }
 """Documented kinds of ``events.jsonl`` lines. Every line also has ``seq`` (0, 1, 2 … per session),
 ``utc`` (ISO 8601 wall clock) and ``mono`` (monotonic clock seconds of the recording process)."""

@@ -237,3 +237,13 @@ def test_text_panels(sessions) -> None:
     scores = scores_text(s, 2).plain.split("\n")
     assert "muir_trust" in scores[0] and "agreed" in scores[0]
     assert "in progress: 3 of 4 sites reached" in scores[1] and "not started" in scores[2]
+
+
+def test_loader_does_not_import_textual() -> None:
+    """The loader is a pure data layer (analysis scripts can use it without the TUI)."""
+    import subprocess
+    import sys
+
+    code = "import sys, trustgame.replay.load; print('textual' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

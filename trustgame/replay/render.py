@@ -52,8 +52,8 @@ def header_text(session: SessionReplay) -> Text:
     order = " → ".join(f"{j}. {strategy_label(s)}" for j, s in enumerate(session.strategy_order, 1))
     text.append(f"strategy order (#{info.get('order_index', '?')}, {info.get('design', '?')}): {order}")
     text.append(f" · seed {info.get('seed', '?')} · created {str(info.get('created_utc', '?'))[:19].replace('T', ' ')} UTC")
-    for note in session.notes:
-        text.append("\n⚠ " + note, style="yellow")
+    if session.notes:
+        text.append("\n⚠ " + " · ".join(session.notes), style="yellow")
     return text
 
 
@@ -90,7 +90,7 @@ def scores_text(session: SessionReplay, current: int) -> Text:
 
 # -- one site ------------------------------------------------------------------------------------------
 
-TABLE_COLUMNS = ("site", "drone", "rec", "choice", "threat", "trust", "t̂", "RT")
+TABLE_COLUMNS = ("site", "drone", "rec", "chose", "threat", "trust", "t̂")
 
 
 def table_row(site: SiteReplay) -> tuple[str, ...]:
@@ -101,8 +101,7 @@ def table_row(site: SiteReplay) -> tuple[str, ...]:
         act += "≠"
     drone = DASH if site.drone_threat is None else f"{100 * site.drone_threat:.0f}%"
     return (str(site.site), drone, rec, act, threat,
-            DASH if site.rating is None else str(site.rating), num(site.value("trust_estimate")),
-            DASH if site.decision_rt_s is None else f"{site.decision_rt_s:.1f}")
+            DASH if site.rating is None else str(site.rating), num(site.value("trust_estimate")))
 
 
 def site_text(mission: MissionReplay, site: SiteReplay) -> Text:
@@ -112,8 +111,9 @@ def site_text(mission: MissionReplay, site: SiteReplay) -> Text:
     if site.stage != STAGE_COMPLETE:
         text.append(f"  [{site.stage}: the session stopped here]", style="bold yellow")
     text.append("\n")
-    text.append(f"drone threat {pct(site.drone_threat)} (prior {pct(site.threat_prior)})")
-    text.append(f" · agent recommended {choice(site.recommendation)}\n")
+    text.append(f"drone {pct(site.drone_threat)} (prior {pct(site.threat_prior)}) · agent recommended ")
+    text.append(choice(site.recommendation), style="bold")
+    text.append("\n")
     text.append("participant chose ")
     text.append(choice(site.choice), style="bold")
     if site.agreed is not None:
@@ -150,23 +150,22 @@ def belief_text(site: SiteReplay) -> Text:
     posterior = [float(p) for p in b.get("posterior") or ()]
     grid = [float(w) for w in b.get("grid") or ()]
     if posterior:
-        text.append("posterior over w_h\n")
         for row in column_bars(posterior, POSTERIOR_ROWS, bar_width=2):
             text.append(row + "\n", style="cyan")
         lo, hi = (f"{grid[0]:g}", f"{grid[-1]:g}") if grid else ("0", "1")
         width = 2 * len(posterior)
         mid = f"{(grid[0] + grid[-1]) / 2:g}" if grid else "0.5"
         gap = max(1, (width - len(lo) - len(mid) - len(hi)) // 2)
-        text.append(f"{lo}{' ' * gap}{mid}{' ' * max(1, width - len(lo) - gap - len(mid) - len(hi))}{hi}  w_h"
-                    f"  (peak p = {max(posterior):.3f})\n", style="dim")
+        text.append(f"{lo}{' ' * gap}{mid}{' ' * max(1, width - len(lo) - gap - len(mid) - len(hi))}{hi}  posterior over w_h"
+                    f" (peak {max(posterior):.3f})\n", style="dim")
     else:
         text.append("(posterior not logged: values from trials.csv)\n", style="dim")
     text.append(f"ŵ_h = {num(site.value('wh_mean'))}", style="bold")
-    text.append(f" (w_r = {num(site.value('w_r'))})   ")
+    text.append(f" (w_r {num(site.value('w_r'))})  ")
     text.append(f"t̂ = {num(site.value('trust_estimate'))}", style=f"bold {ESTIMATE_STYLE}")
-    text.append(f"   P(follow) = {num(site.value('p_follow'))}\n")
+    text.append(f"  P(follow) = {num(site.value('p_follow'))}\n")
     text.append(f"θ̂: α₀ {num(site.value('alpha0'), '.3g')}  β₀ {num(site.value('beta0'), '.3g')}  "
                 f"w_s {num(site.value('ws'), '.3g')}  w_f {num(site.value('wf'), '.3g')}\n")
-    text.append(f"Q(use) = {num(site.value('q_robot'), '.3f')}   Q(no) = {num(site.value('q_no_robot'), '.3f')}   → ")
+    text.append(f"Q(use) = {num(site.value('q_robot'), '.3f')}  Q(no) = {num(site.value('q_no_robot'), '.3f')}  → ")
     text.append(f"recommend {choice(site.recommendation)}", style="bold")
     return text

@@ -322,3 +322,23 @@ def test_a_session_interrupted_longer_than_the_resume_limit_is_closed_not_resume
         play(real, max_answers=12)
         real.close()
         Protocol.start(study, tmp_path, "A2", "real")
+
+
+def test_every_site_has_its_belief_logged_even_across_a_resume(tmp_path):
+    study = tiny_study(4)
+    proto = Protocol.start(study, tmp_path, "B1", "sim", order=0)
+    while not (isinstance(proto.step, steps.TrustRating) and not proto.step.header.practice):
+        proto.answer(__import__("scripted").answer(proto.step))
+    proto.answer(40)  # the crash comes right after this rating, before site 2 is shown
+    events = proto.session_dir / "events.jsonl"
+    lines = events.read_text().splitlines(keepends=True)
+    cut = max(i for i, line in enumerate(lines) if '"kind":"site_shown"' in line.replace(" ", ""))
+    proto.close()
+    events.write_text("".join(lines[:cut]))  # as if the process had died before logging site 2
+    resumed = Protocol.start(study, tmp_path, "B1", "sim")
+    play(resumed)
+    shown = [json.loads(x) for x in events.read_text().splitlines()]
+    keys = [tuple(e["key"]) for e in shown if e["kind"] == "site_shown" and "belief" in e]
+    assert sorted(set(keys)) == sorted(("site", m, i) for m in (1, 2, 3) for i in range(1, 5))
+    for name in ("session.json", "codebook.json", "trials.csv"):
+        assert (resumed.session_dir / name).stat().st_mode & 0o777 == 0o644

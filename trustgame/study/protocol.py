@@ -206,6 +206,11 @@ class Protocol:
         finally:
             proto._replaying = False
         proto._rows_on_disk = {}
+        current = proto._keys[proto._pos] if proto._pos < len(proto._keys) else None
+        if current is not None and current[0] == "site":  # built during replay, so not logged yet
+            shown = any(e.get("kind") == "site_shown" and e.get("key") == list(current) for e in recorder.read_events())
+            if not shown:
+                proto._log_site_shown(current)
         proto._shown_at = clock()
         proto.recorder.append_event("resume", at_step=list(proto._keys[proto._pos]) if proto._pos < len(proto._keys)
                                     else ["end"], replayed=len(answers))
@@ -433,6 +438,12 @@ class Protocol:
         text = self.study.texts.end if completed else "You have stopped the study. Thank you for your time."
         self._step = steps.End(participant_code=code, completed=completed, text=text)
 
+    def _log_site_shown(self, key: Key) -> None:
+        """Log a site's screen with everything the agent believed when it recommended (replay, panel)."""
+        ms = self._mission
+        self.recorder.append_event("site_shown", key=list(key), drone_threat=ms.belief.d, belief=ms.belief.to_dict(),
+                                   mission_clock_s=self._mission_clock())
+
     # -- clocks ---------------------------------------------------------------------------------------
     def _mission_clock(self) -> float:
         ms = self._mission
@@ -516,8 +527,7 @@ class Protocol:
             self._start_clock()
             belief = ms.belief.to_dict()
             if not self._replaying:
-                self.recorder.append_event("site_shown", key=list(key), drone_threat=d, belief=belief,
-                                           mission_clock_s=self._mission_clock())
+                self._log_site_shown(key)
             return steps.Site(header=self._header(key[1]), site=i, n_sites=model.n_sites, health=ms.health,
                               health_max=model.health_start, time_units=ms.time_units,
                               mission_clock_s=self._mission_clock(), drone_threat=d,

@@ -386,6 +386,7 @@ async def test_consent_enter_never_agrees_and_footer_shows_the_keys() -> None:
         assert CONSENT_HINT in "\n".join(screen_lines(app))  # on one line at 80 columns
         await pilot.press("enter")  # focus is in the text: Enter explains, never agrees
         assert app.answers == []
+        assert "Press Tab to move to a button, then Enter to choose it." in "\n".join(screen_lines(app))
         await pilot.press("tab")
         assert app.focused is app.screen.query_one("#agree", Button)
         assert "Enter Choose" in screen_lines(app)[-1]  # still shown while a button has focus
@@ -447,6 +448,8 @@ async def test_questionnaire_text_wraps_and_likert_anchors_stay_whole_at_80x24()
         assert "Tab: next item · sliders: ← → · numbers: ← → then Enter or Space · or click" in shown
         footer = screen_lines(app)[-1]
         assert "Tab Next item" in footer
+        focus_chain = [w.id for w in app.screen.focus_chain]
+        assert focus_chain == [f"input-{k}" for k in range(1, 8)]  # only items (Continue is still disabled)
         likert = app.screen.query(LikertScale).first()
         left, right = likert.query(".anchor")
         points = likert.radio_set.region
@@ -464,3 +467,24 @@ async def test_enter_key_is_shown_in_the_footer_on_outcome_and_break() -> None:
             assert "⏎ Continue" in screen_lines(app)[-1]
             await pilot.press("enter")
             assert app.answers == [None]
+
+
+async def test_instructions_say_when_a_page_continues_below_the_window() -> None:
+    long_page = "# Health and time\n\n" + "\n\n".join(f"Paragraph {k} of the instructions." for k in range(1, 16))
+    app = PreviewApp(steps.Instructions(("# Short\nOne line.", long_page)))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        counter = app.screen.query_one("#page-counter", Label)
+        assert str(counter.content) == "Page 1 of 2"
+        await pilot.press("right")
+        await pilot.pause()
+        assert str(counter.content) == "Page 2 of 2 · ↓ more below"
+        assert "Paragraph 15" not in "\n".join(screen_lines(app))
+        assert str(app.screen.query_one("#next", Button).label) == "Continue →"  # as the texts say
+        assert isinstance(app.focused, Button)
+        for _ in range(30):  # ↓ scrolls the page although the Next button has focus
+            await pilot.press("down")
+        await pilot.pause()
+        assert "Paragraph 15 of the instructions." in "\n".join(screen_lines(app))
+        assert str(counter.content) == "Page 2 of 2"
+        assert app.answers == []

@@ -65,7 +65,9 @@ class QuestionnaireScreen(StepScreen):
     def compose_body(self) -> ComposeResult:
         q = self.step
         n = len(q.items)
-        with VerticalScroll(id="body", classes="questionnaire-page"):
+        # not focusable itself: Tab then only visits items and Continue (focusing an item scrolls to it),
+        # never an invisible stop on the page where Enter silently does nothing
+        with VerticalScroll(id="body", classes="questionnaire-page", can_focus=False):
             yield Label(q.title, id="q-title", classes="headline")
             if q.instructions:
                 yield Label(q.instructions, id="q-instructions")

@@ -48,8 +48,10 @@ class ConsentScreen(StepScreen):
         focused = self.focused
         if isinstance(focused, Button):
             focused.press()
-        else:
-            self.notify(CONSENT_ENTER_HELP, title="Choose a button")
+        else:  # on this screen's own hint line (a toast would linger over the next screen's buttons)
+            hint = self.query_one("#consent-hint", Label)
+            hint.update(CONSENT_ENTER_HELP)
+            hint.add_class("-attention")
 
     @on(Button.Pressed, "#agree")
     def agree(self) -> None:
@@ -61,14 +63,21 @@ class ConsentScreen(StepScreen):
 
 
 class InstructionsScreen(StepScreen):
-    """Instruction pages, one at a time; the answer (``None``) is sent from the last page only."""
+    """Instruction pages, one at a time; the answer (``None``) is sent from the last page only.
+
+    At 80×24 a page can be taller than the window: the page counter then says "↓ more below" until the
+    participant has scrolled to the end, and ↑ ↓ scroll the page whatever has focus.
+    """
 
     TITLE_TEXT = "Instructions"
+    LAST_PAGE_LABEL = "Continue →"  # the instruction texts end with "Press Continue when you are ready."
     step: Instructions
 
     BINDINGS = [
         Binding("right", "page(1)", "Next page"),
         Binding("left", "page(-1)", "Previous page"),
+        Binding("down", "scroll_text(1)", "Scroll", key_display="↑↓"),
+        Binding("up", "scroll_text(-1)", "Scroll up", show=False),
     ]
 
     def __init__(self, step: Instructions) -> None:
@@ -86,19 +95,39 @@ class InstructionsScreen(StepScreen):
     def on_mount(self) -> None:
         self._show_page()
         self.query_one("#next", Button).focus()
+        body = self.query_one("#body", VerticalScroll)
+        self.watch(body, "scroll_y", self._update_counter, init=False)
+        self.watch(body, "virtual_size", self._update_counter, init=False)  # a new page's height is known
 
     @property
     def last_page(self) -> bool:
         return self.page >= len(self.step.pages) - 1
 
+    @property
+    def more_below(self) -> bool:
+        body = self.query_one("#body", VerticalScroll)
+        return body.max_scroll_y - body.scroll_y > 1  # the Markdown's own bottom margin is one blank line
+
+    def _update_counter(self, *_: object) -> None:
+        n = max(len(self.step.pages), 1)
+        more = " · ↓ more below" if self.more_below else ""
+        self.query_one("#page-counter", Label).update(f"Page {self.page + 1} of {n}{more}")
+
     def _show_page(self) -> None:
-        n = len(self.step.pages)
-        if n:
+        if self.step.pages:
             self.query_one("#page-text", Markdown).update(self.step.pages[self.page])
-        self.query_one("#page-counter", Label).update(f"Page {self.page + 1} of {max(n, 1)}")
         self.query_one("#back", Button).disabled = self.page == 0
-        self.query_one("#next", Button).label = "Start →" if self.last_page else "Next →"
+        self.query_one("#next", Button).label = self.LAST_PAGE_LABEL if self.last_page else "Next →"
         self.query_one("#body", VerticalScroll).scroll_home(animate=False)
+        self._update_counter()
+        self.call_after_refresh(self._update_counter)  # once the new page has been laid out
+
+    def action_scroll_text(self, direction: int) -> None:
+        body = self.query_one("#body", VerticalScroll)
+        if direction > 0:
+            body.scroll_down(animate=False)
+        else:
+            body.scroll_up(animate=False)
 
     def action_page(self, delta: int) -> None:
         if delta > 0 and self.last_page:

@@ -1,0 +1,31 @@
+"""From `trustgame simulate` to the results table: the analysis reads what the recorder writes."""
+
+from __future__ import annotations
+
+import json
+import re
+
+from test_cli_engine import tiny_study_file
+from trustgame.cli import main
+
+
+def test_analyze_sessions_written_by_simulate(tmp_path, capsys):
+    study = tiny_study_file(tmp_path, n_sites=8)
+    sessions = tmp_path / "sessions"
+    assert main(["simulate", "--participants", "6", "--seed", "2", "--study", str(study), "--out", str(sessions)]) == 0
+    capsys.readouterr()
+    # real data only by default: the simulated sessions are not silently analysed
+    assert main(["analyze", str(sessions), "--out", str(tmp_path / "none"), "--json"]) != 0
+    capsys.readouterr()
+    out = tmp_path / "report"
+    assert main(["analyze", str(sessions), "--include", "sim", "--out", str(out), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    measures = result["measures"] if "measures" in result else result
+    for m in ("agreements", "mean_trust", "end_trust", "muir", "reliance"):
+        r = measures[m]
+        assert r["df1"] == 2 and r["df2"] == 10  # 6 participants × 3 strategies
+        assert 0 <= r["p"] <= 1 and len(r["posthoc"]) == 3
+    report = (out / "report.md").read_text()
+    assert re.search(r"F\(2, 10\) = \d+\.\d\d, p [<=] ", report)
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert "trust_over_sites.png" in pngs and all((out / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)

@@ -28,6 +28,8 @@ from pathlib import Path
 from typing import Any, Callable, Literal
 
 from textual import events
+from textual.css.query import NoMatches
+from textual.errors import NoWidget
 from textual.widget import Widget
 from textual.widgets import Button, RadioButton, RadioSet
 
@@ -187,7 +189,7 @@ class Hands:
             return None
         try:
             hit, _ = self.app.get_widget_at(x, y)
-        except Exception:
+        except NoWidget:
             return None
         return (x, y) if hit is widget else None
 
@@ -314,7 +316,7 @@ def step_screen_ready(app: TrustGameApp, previous: steps.Step | None) -> bool:
         return False
     try:
         return screen.query_one("#topbar").region.area > 0
-    except Exception:
+    except NoMatches:
         return False
 
 

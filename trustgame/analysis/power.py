@@ -118,10 +118,15 @@ def power_figure(result: PowerResult, path) -> None:
 
     fig, ax = plt.subplots(figsize=(5.6, 3.8), dpi=120)
     t = result.table
-    for m in dict.fromkeys(t["measure"]):
+    measures = list(dict.fromkeys(t["measure"]))
+    styles = ("o-", "s--", "^-.", "D:", "v-", "P--")
+    width = 0.012 * (max(result.sizes) - min(result.sizes) or 1)  # dodge so coinciding curves stay visible
+    for i, m in enumerate(measures):
         d = t[t["measure"] == m].sort_values("n")
         label = MEASURE_BY_KEY[m].label if m in MEASURE_BY_KEY else m
-        ax.errorbar(d["n"], d["power"], yerr=d["se"], marker="o", capsize=3, label=label, linewidth=1.4)
+        x = d["n"] + (i - (len(measures) - 1) / 2) * width
+        ax.errorbar(x, d["power"], yerr=d["se"], fmt=styles[i % len(styles)], capsize=3, label=label,
+                    linewidth=1.4, markersize=5)
     ax.axhline(0.8, color="grey", linestyle=":", linewidth=1)
     ax.set_xticks(list(result.sizes))
     ax.set_ylim(-0.02, 1.02)

@@ -222,6 +222,8 @@ async def test_withdraw_dialog_wording_and_safe_default() -> None:
         assert isinstance(app.screen, WithdrawDialog)
         assert WITHDRAW_QUESTION == "Do you want to stop and withdraw? Your answers so far are kept."
         assert WITHDRAW_QUESTION in texts(app)
+        shown = " ".join(" ".join(line.replace("█", " ").split()) for line in screen_lines(app))
+        assert WITHDRAW_QUESTION in shown  # wrapped inside the dialog, not cut at its edge
         await pilot.press("ctrl+q")  # a second request does not stack a second dialog
         assert sum(isinstance(s, WithdrawDialog) for s in app.screen_stack) == 1
         await pilot.press("y")  # site keys do not reach the screen under the dialog

@@ -4,9 +4,9 @@ an interrupted and resumed session gets exactly the answers an uninterrupted one
 from __future__ import annotations
 
 import csv
-import dataclasses
 from pathlib import Path
 
+from studies import tiny_study  # noqa: F401  (re-exported for the protocol tests)
 from trustgame.study import steps
 
 VOLATILE = {"session_id", "timestamp_utc", "decision_rt_s", "rating_rt_s", "rt_s", "started_utc", "finished_utc"}
@@ -28,14 +28,6 @@ def answer(step):
         return {it.item_id: ((n * 17) % 51 * 2 if it.kind == "slider" else 1 + (n % it.points), 0.5)
                 for n, it in enumerate(step.items)}
     return None
-
-
-def tiny_study(n_sites: int = 4):
-    from trustgame.study.config import load_study
-
-    study = load_study()
-    model = dataclasses.replace(study.model, n_sites=n_sites, threats=min(2, n_sites))
-    return dataclasses.replace(study, model=model, timing=dataclasses.replace(study.timing, time_scale=0.0))
 
 
 def play(protocol, max_answers: int | None = None) -> int:

@@ -9,17 +9,13 @@ from pathlib import Path
 
 import pytest
 
+import studies
 from trustgame.cli import main
-from trustgame.resources import default_study_path
 from trustgame.study import schema
 
 
 def tiny_study_file(tmp_path: Path, n_sites: int = 5) -> Path:
-    text = default_study_path().read_text(encoding="utf-8")
-    text = re.sub(r"(?m)^n_sites\s*=.*$", f"n_sites = {n_sites}", text)
-    text = re.sub(r"(?m)^threats\s*=.*$", "threats = 2", text)
-    path = tmp_path / "tiny.toml"
-    path.write_text(text, encoding="utf-8")
+    path = studies.tiny_study_file(tmp_path, n_sites=n_sites, threats=2)
     assert main(["check", str(path)]) == 0
     return path
 

@@ -21,19 +21,13 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from studies import tiny_study_file
+
 N = 8
 
 
 def tiny_study(folder: Path) -> Path:
-    from trustgame.resources import default_study_path
-
-    text = default_study_path().read_text(encoding="utf-8")
-    text = re.sub(r"(?m)^n_sites = \d+", "n_sites = 3", text)
-    text = re.sub(r"(?m)^threats = \d+", "threats = 1", text)
-    text = re.sub(r"(?m)^time_scale = [\d.]+", "time_scale = 0.0", text)
-    path = folder / "tiny.toml"
-    path.write_text(text, encoding="utf-8")
-    return path
+    return tiny_study_file(folder, n_sites=3, threats=1)
 
 
 def play_one(root: str, study_path: str | None, participant_id: str, index: int, barrier=None,

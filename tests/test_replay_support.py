@@ -11,6 +11,7 @@ import dataclasses
 import hashlib
 from pathlib import Path
 
+import studies
 from trustgame.engine import sample_participants
 from trustgame.study import steps
 from trustgame.study.protocol import Protocol
@@ -21,14 +22,7 @@ TORN_LINE = b'{"kind": "choice", "seq": 999, "utc": "2026-01-01T00:00'  # no new
 
 
 def tiny_study():
-    from trustgame.study.config import load_study
-
-    study = load_study()
-    model = study.model
-    threats = getattr(model, "threats", None)
-    model = dataclasses.replace(model, n_sites=N_SITES,
-                                **({"threats": min(threats, 2)} if isinstance(threats, int) else {}))
-    return dataclasses.replace(study, model=model, timing=dataclasses.replace(study.timing, time_scale=0.0))
+    return studies.tiny_study(N_SITES, threats=2)
 
 
 def _driver(study) -> SimulatedDriver:

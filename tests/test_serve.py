@@ -17,6 +17,7 @@ import aiohttp
 import pytest
 
 from trustgame.cli import main
+from studies import tiny_study_file
 from trustgame.remote.serve import app_command, is_loopback
 
 TRUSTGAME = Path(sys.executable).parent / "trustgame"
@@ -25,15 +26,7 @@ KEYS = {"enter": "\r", "right": "\x1b[C", "tab": "\t", "ctrl+c": "\x03", "escape
 
 
 def tiny_study(folder: Path) -> Path:
-    from trustgame.resources import default_study_path
-
-    text = default_study_path().read_text(encoding="utf-8")
-    text = re.sub(r"(?m)^n_sites = \d+", "n_sites = 3", text)
-    text = re.sub(r"(?m)^threats = \d+", "threats = 1", text)
-    text = re.sub(r"(?m)^time_scale = [\d.]+", "time_scale = 0.0", text)
-    path = folder / "tiny.toml"
-    path.write_text(text, encoding="utf-8")
-    return path
+    return tiny_study_file(folder, n_sites=3, threats=1)
 
 
 def free_port() -> int:

@@ -25,6 +25,8 @@ from contextlib import redirect_stdout
 from io import StringIO
 from pathlib import Path
 
+from studies import tiny_study_file
+
 import pytest
 
 SSHD_CANDIDATES = ("/usr/sbin/sshd", "/usr/local/sbin/sshd", "/sbin/sshd")
@@ -189,15 +191,7 @@ N_SITES = 3
 
 def write_tiny_study(folder: Path) -> Path:
     """The shipped default study with 3 sites (1 threat) per mission and no waiting, as a study file."""
-    from trustgame.resources import default_study_path
-
-    text = default_study_path().read_text(encoding="utf-8")
-    text = re.sub(r"(?m)^n_sites = \d+", f"n_sites = {N_SITES}", text)
-    text = re.sub(r"(?m)^threats = \d+", "threats = 1", text)
-    text = re.sub(r"(?m)^time_scale = [\d.]+", "time_scale = 0.0", text)
-    path = folder / "tiny.toml"
-    path.write_text(text, encoding="utf-8")
-    return path
+    return tiny_study_file(folder, n_sites=N_SITES, threats=1)
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ kill mid-write leaves it) and one withdrawn during mission 1.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 from pathlib import Path
 

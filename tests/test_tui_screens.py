@@ -490,3 +490,19 @@ async def test_instructions_say_when_a_page_continues_below_the_window() -> None
         assert "Paragraph 15 of the instructions." in "\n".join(screen_lines(app))
         assert str(counter.content) == "Page 2 of 2"
         assert app.answers == []
+
+
+def test_pilot_panel_strips_cover_the_current_mission_only() -> None:
+    import dataclasses
+
+    app = TrustGameApp(None, run_mode="pilot", pilot=True)
+    for mission in (1, 2):
+        for site in (1, 2, 3):
+            header = steps.MissionHeader(mission, 3)
+            app._remember_agent_state(dataclasses.replace(SITE, header=header, site=site,
+                                                          belief=dict(BELIEF, trust_estimate=mission / 10)))
+            assert app.trust_estimates == [mission / 10] * site  # the previous mission's strip is gone
+            app.trust_ratings.append(0.5)  # what answering the site's rating adds
+    practice = dataclasses.replace(SITE, header=steps.MissionHeader(1, 3, practice=True), belief={})
+    app._remember_agent_state(practice)
+    assert len(app.trust_estimates) == 3  # the practice site never enters the strips

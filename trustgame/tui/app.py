@@ -67,6 +67,7 @@ class TrustGameApp(App[None]):
         self.last_recommendation: int | None = None
         self.trust_estimates: list[float] = []
         self.trust_ratings: list[float] = []
+        self._panel_mission: int | None = None  # mission whose estimates/ratings the panel's strips show
         self._signals_installed: list[int] = []
         self._withdraw_open = False
 
@@ -263,6 +264,10 @@ class TrustGameApp(App[None]):
         self.last_recommendation = site.recommendation
         if site.header.practice:
             return
+        if site.header.mission != self._panel_mission:  # the strips show the current mission only
+            self._panel_mission = site.header.mission
+            self.trust_estimates.clear()
+            self.trust_ratings.clear()
         estimate = site.belief.get("trust_estimate")
         if isinstance(estimate, (int, float)):
             self.trust_estimates.append(float(estimate))

@@ -183,7 +183,8 @@ def test_cli_two_jobs_write_two_complete_folders(tmp_path: Path, capfd) -> None:
                  "--seed", "4", "--input", "keyboard"])
     captured = capfd.readouterr()
     assert code == 0, captured.err
-    folders = sorted((out / "sim").glob("*_auto4_*"))
+    # parallel jobs may start in either order: sort by participant, not by the folder's time stamp
+    folders = sorted((out / "sim").glob("*_auto4_*"), key=lambda f: f.name.split("_", 1)[1])
     assert [f.name.split("_")[1] + "_" + f.name.split("_")[2] for f in folders] == ["auto4_0001", "auto4_0002"]
     for folder in folders:
         assert json.loads((folder / "session.json").read_text())["status"] == "completed"

@@ -342,3 +342,15 @@ def test_every_site_has_its_belief_logged_even_across_a_resume(tmp_path):
     assert sorted(set(keys)) == sorted(("site", m, i) for m in (1, 2, 3) for i in range(1, 5))
     for name in ("session.json", "codebook.json", "trials.csv"):
         assert (resumed.session_dir / name).stat().st_mode & 0o777 == 0o644
+
+
+def test_site_steps_explain_the_recommendation_for_the_pilot_panel(tmp_path):
+    proto = Protocol.start(tiny_study(), tmp_path, "E1", "pilot", order=2)  # adaptive learner first
+    while not (isinstance(proto.step, steps.Site) and not proto.step.header.practice):
+        proto.answer(__import__("scripted").answer(proto.step))
+    site = proto.step
+    assert site.strategy == "adaptive_learner"
+    reason = site.belief["reason"]
+    assert reason.startswith("Use the robot" if site.recommendation else "Go without the robot")
+    assert "the learned weight" in reason and f"ŵ {site.belief['wh_mean']:.2f}" in reason
+    assert site.belief["last_rating"] == 0.5  # initial rating 50 of mission 1

@@ -28,6 +28,16 @@ _LEARNS = {"non_learner": False, "non_adaptive_learner": True, "adaptive_learner
 _ADAPTS = {"non_learner": False, "non_adaptive_learner": False, "adaptive_learner": True}
 
 
+def learns(strategy: str) -> bool:
+    """Whether a strategy learns the human's health weight by Bayesian IRL (spec §7)."""
+    return _LEARNS[check_strategy(strategy)]
+
+
+def adapts(strategy: str) -> bool:
+    """Whether a strategy optimises the learned weight (w_r := ŵ) rather than its own fixed one."""
+    return _ADAPTS[check_strategy(strategy)]
+
+
 def check_strategy(name: str) -> str:
     if name not in STRATEGIES:
         raise ValueError(f"strategy: must be one of {', '.join(STRATEGIES)} (got {name!r})")

@@ -28,7 +28,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from trustgame.engine import Agent, Belief, Mission, generate_mission, make_agent
+from trustgame.engine import Agent, Belief, Mission, adapts, generate_mission, make_agent
 from trustgame.engine.rewards import myopic_action
 from trustgame.study import participants, steps
 from trustgame.study.config import StudyConfig
@@ -564,7 +564,8 @@ class Protocol:
 
 def _reason(b: Belief) -> str:
     """A researcher-facing sentence explaining the recommendation (pilot panel)."""
-    choice = "USE the armored robot" if b.recommendation else "go WITHOUT the robot"
-    margin = b.q_robot - b.q_no_robot
-    return (f"{choice}: Q(use) − Q(no) = {margin:+.3f} planning {b.strategy.replace('_', ' ')} with "
-            f"w_r = {b.w_r:.2f}, ŵ = {b.wh_mean:.2f}, t̂ = {b.trust_estimate:.2f}")
+    choice = "Use the robot" if b.recommendation else "Go without the robot"
+    goal = "the learned weight" if adapts(b.strategy) else "its own weight"
+    return (f"{choice}: it scores {abs(b.q_robot - b.q_no_robot):.3f} higher over the rest of the mission, "
+            f"optimising {goal} (w_r {b.w_r:.2f}) with the human modelled at ŵ {b.wh_mean:.2f} "
+            f"and trust {b.trust_estimate:.2f}.")

@@ -21,8 +21,8 @@ from typing import Any
 from rich.text import Text
 from textual.widgets import Static
 
-# The engine's own table of which strategies learn w_h (one home for that fact).
-from trustgame.engine.agents import _LEARNS as STRATEGY_LEARNS
+from trustgame.engine import STRATEGIES
+from trustgame.engine import learns as strategy_learns
 from trustgame.tui.formatting import block_bars, choice_word
 
 PANEL_WIDTH = 40
@@ -43,7 +43,7 @@ def _num(belief: Mapping[str, Any], key: str, fmt: str = ".2f") -> str:
 
 def learns(strategy: str) -> bool | None:
     """Whether ``strategy`` learns w_h from the participant (``None`` for an unknown name)."""
-    return STRATEGY_LEARNS.get(strategy)
+    return strategy_learns(strategy) if strategy in STRATEGIES else None
 
 
 def posterior_summary(grid: Sequence[float], posterior: Sequence[float],

@@ -33,11 +33,12 @@ def test_bernoulli_threat_rate_option():
 
 
 def test_batch_and_single_participant_simulators_agree_exactly():
-    people = sample_participants(4, seed=11, human_wh_dist="beta:2,2")
+    people = sample_participants(4, seed=11, human_wh_dist="beta:2,2", human_kappa=0.5)
     missions = [generate_mission(CFG, 11, j) for j in (1, 2, 3)]
     rows = [(p, s, missions[j]) for p in people for j, s in enumerate(STRATEGIES)]
     humans = HumanBatch(CFG, [p.wh for p, _, _ in rows], np.array([p.trust_params for p, _, _ in rows]),
-                        np.array([human_uniforms(40, 11, p.index, m.position) for p, _, m in rows]))
+                        np.array([human_uniforms(40, 11, p.index, m.position) for p, _, m in rows]),
+                        kappa=[p.kappa for p, _, _ in rows])
     batch = run_missions(CFG, [s for _, s, _ in rows], [m for _, _, m in rows], humans)
     for r, (p, s, m) in enumerate(rows):
         single = simulate_single(CFG, s, m, p, seed=11)
@@ -71,6 +72,18 @@ def test_direction_of_effects_for_a_health_minded_human():
     assert end[al] > end[nal] > end[nl]
     assert end[al] > 0.65 and end[nl] < 0.5
     assert res.muir.mean(axis=0)[al] > res.muir.mean(axis=0)[nl] + 20
+
+
+def test_time_minded_humans_make_the_strategies_alike():
+    """spec §9: with w_h = 0.3 and w_r = 0.5 the three strategies behave identically — with simulated
+    humans as rational as in the authors' simulations (κ = 1). With κ = 0.2 humans, their noisy choices
+    make the adaptive learner's ŵ wander early, and it recommends the robot a few times."""
+    res = simulate_study_batch(CFG, 40, seed=6, human_wh=0.3, human_kappa=1.0)
+    agree = res.agreements.mean(axis=0)
+    assert np.ptp(agree) < 0.5 and agree.min() > 39
+    assert np.ptp(res.end_trust.mean(axis=0)) < 0.02
+    noisy = simulate_study_batch(CFG, 40, seed=6, human_wh=0.3)
+    assert np.ptp(noisy.agreements.mean(axis=0)) > np.ptp(agree)
 
 
 def test_irl_moves_toward_the_true_weight_on_long_runs():

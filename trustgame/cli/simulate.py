@@ -16,6 +16,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default 0.9)")
     g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
+    p.add_argument("--human-kappa", type=float, metavar="K",
+                   help="the simulated participants' own rationality κ (default: the κ the agent assumes)")
     p.add_argument("--seed", type=int, default=1, help="seed of the simulated participants (default 1)")
     p.add_argument("--out", metavar="DIR", default=None, help="sessions folder to write to (default: ./sessions)")
     add_study_args(p, sessions=False)
@@ -32,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--participants: must be ≥ 1 (got {args.participants})")
     study = load_study_arg(args, time_scale=0.0)
     people = sample_participants(args.participants, seed=args.seed, human_wh=args.human_wh,
-                                 human_wh_dist=args.human_wh_dist)
+                                 human_wh_dist=args.human_wh_dist, human_kappa=args.human_kappa)
     root = Path(args.out or "sessions")
     rows = []
     for p in people:

@@ -189,7 +189,8 @@ def default_orders() -> list[tuple[str, ...]]:
 
 def simulate_study_batch(config: ModelConfig, n_participants: int, *, seed: int, human_wh: float | None = None,
                          human_wh_dist: str | None = None, prior: str = "uniform",
-                         orders: Sequence[Sequence[str]] | None = None, jitter: float = 0.0) -> StudyBatchResult:
+                         orders: Sequence[Sequence[str]] | None = None, jitter: float = 0.0,
+                         human_kappa: float | None = None) -> StudyBatchResult:
     """Simulate a whole within-subject study: P participants × 3 missions in one lock-step batch.
 
     Participant p gets order ``orders[p % len(orders)]``; the mission at position j is
@@ -200,10 +201,11 @@ def simulate_study_batch(config: ModelConfig, n_participants: int, *, seed: int,
     if prior == "informed":
         config = informed_config(config, human_wh, human_wh_dist)
     orders = [tuple(o) for o in (orders or default_orders())]
-    people = sample_participants(n_participants, seed=seed, human_wh=human_wh, human_wh_dist=human_wh_dist, jitter=jitter)
+    people = sample_participants(n_participants, seed=seed, human_wh=human_wh, human_wh_dist=human_wh_dist, jitter=jitter,
+                                 human_kappa=human_kappa)
     n_pos = len(orders[0])
     missions = [generate_mission(config, seed, j + 1) for j in range(n_pos)]
-    rows_strategy, rows_mission, wh, params, uni = [], [], [], [], []
+    rows_strategy, rows_mission, wh, params, uni, kappa = [], [], [], [], [], []
     for p in people:
         order = orders[p.index % len(orders)]
         for j, strategy in enumerate(order):
@@ -212,7 +214,8 @@ def simulate_study_batch(config: ModelConfig, n_participants: int, *, seed: int,
             wh.append(p.wh)
             params.append(p.trust_params)
             uni.append(human_uniforms(config.n_sites, seed, p.index, j + 1))
-    humans = HumanBatch(config, wh, np.asarray(params), np.asarray(uni))
+            kappa.append(p.kappa)
+    humans = HumanBatch(config, wh, np.asarray(params), np.asarray(uni), kappa=kappa)
     run = run_missions(config, rows_strategy, rows_mission, humans)
 
     P, S = len(people), len(STRATEGIES)

@@ -65,10 +65,12 @@ class Participant:
     wh: float
     trust_params: tuple[float, float, float, float]
     cluster: str
+    kappa: float | None = None
+    """The participant's own rationality κ in the disuse model; None → the κ the agent assumes."""
 
 
 def sample_participants(n: int, *, seed: int, human_wh: float | None = None, human_wh_dist: str | None = None,
-                        jitter: float = 0.0) -> list[Participant]:
+                        jitter: float = 0.0, human_kappa: float | None = None) -> list[Participant]:
     """Participants 0..n−1: trust parameters drawn uniformly among the 45 fitted participants (i.e. a
     cluster in proportion to its size), optional multiplicative Gaussian jitter floored at 0.1; true w_h
     fixed (default 0.9, a health-minded human) or drawn from ``human_wh_dist``."""
@@ -76,6 +78,8 @@ def sample_participants(n: int, *, seed: int, human_wh: float | None = None, hum
         raise ValueError(f"participants: must be ≥ 1 (got {n!r})")
     if human_wh is not None and human_wh_dist is not None:
         raise ValueError("human-wh: give a fixed weight or a distribution, not both")
+    if human_kappa is not None and not human_kappa >= 0:
+        raise ValueError(f"human-kappa: must be ≥ 0 (got {human_kappa!r})")
     dist = parse_wh_dist(human_wh_dist) if human_wh_dist else None
     wh_fixed = check_weight("human-wh", 0.9 if human_wh is None else human_wh)
     params, names = trust_population()
@@ -91,7 +95,7 @@ def sample_participants(n: int, *, seed: int, human_wh: float | None = None, hum
             wh = float(rng.beta(dist[1], dist[2]))
         else:
             wh = float(rng.uniform(dist[1], dist[2]))
-        out.append(Participant(i, wh, tuple(float(x) for x in p), names[j]))  # type: ignore[arg-type]
+        out.append(Participant(i, wh, tuple(float(x) for x in p), names[j], human_kappa))  # type: ignore[arg-type]
     return out
 
 
@@ -105,12 +109,14 @@ class HumanBatch:
     """R simulated humans, each playing one mission, in lock-step."""
 
     def __init__(self, config: ModelConfig, wh: Sequence[float], trust_params: np.ndarray, uniforms: np.ndarray,
-                 kappa: float | None = None):
+                 kappa: float | Sequence[float | None] | None = None):
         self.config = config
         self.wh = np.asarray(wh, float)
         self.params = np.asarray(trust_params, float).reshape(-1, 4)
         self.u = np.asarray(uniforms, float).reshape(self.params.shape[0], -1)
-        self.kappa = config.kappa if kappa is None else float(kappa)
+        # per-row rationality: a participant's own κ, else the κ the agent assumes (spec §8)
+        kappas = kappa if isinstance(kappa, (list, tuple, np.ndarray)) else [kappa] * self.wh.shape[0]
+        self.kappa = np.array([config.kappa if k is None else float(k) for k in kappas])
         self.successes = np.zeros(self.wh.shape)
         self.failures = np.zeros(self.wh.shape)
         self.trust = np.zeros(self.wh.shape)  # the human's current (continuous) trust
@@ -157,7 +163,8 @@ class SimulatedParticipant:
     def __init__(self, config: ModelConfig, participant: Participant, *, seed: int, position: int):
         self.participant = participant
         self._h = HumanBatch(config, [participant.wh], np.asarray([participant.trust_params]),
-                             human_uniforms(config.n_sites, seed, participant.index, position)[None, :])
+                             human_uniforms(config.n_sites, seed, participant.index, position)[None, :],
+                             kappa=[participant.kappa])
 
     def initial_rating(self) -> int:
         return int(self._h.initial_rating()[0])

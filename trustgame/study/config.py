@@ -46,9 +46,13 @@ class Timing:
     search_s_no_robot: float = 6.7
     time_scale: float = 1.0
 
+    def search_s(self, action: int) -> float:
+        """The nominal search time shown for a search with (1) or without (0) the robot."""
+        return self.search_s_robot if action else self.search_s_no_robot
+
     def wait_s(self, action: int) -> float:
-        """How long the driver waits for a search with (1) or without (0) the robot."""
-        return (self.search_s_robot if action else self.search_s_no_robot) * self.time_scale
+        """How long the driver really waits for that search (× ``time_scale``)."""
+        return self.search_s(action) * self.time_scale
 
 
 @dataclass(frozen=True)

@@ -142,6 +142,7 @@ class Protocol:
         self.order_index = int(info["order_index"])
         self.strategy_order = tuple(info["strategy_order"])
         self._missions = [Mission.from_dict(m) for m in info["missions"]]
+        self._step: steps.Step | None = None
         self._step = self._make_step()
 
     # -- construction ---------------------------------------------------------------------------------
@@ -467,7 +468,7 @@ class Protocol:
 
     def _make_step(self) -> steps.Step:
         if self._pos >= len(self._keys):
-            if not isinstance(self._step if hasattr(self, "_step") else None, steps.End):
+            if not isinstance(self._step, steps.End):
                 if not self._replaying:
                     self.recorder.update_session(status="completed", completed_utc=_utc())
                     self.recorder.append_event("end", completed=True)
@@ -498,8 +499,7 @@ class Protocol:
                                  recommendation=p["rec"], threat_present=st.practice.threat_present, health_lost=lost,
                                  health=model.health_start - lost, health_max=model.health_start,
                                  time_units_spent=model.time_penalty * p["action"],
-                                 search_s=timing.wait_s(p["action"]) / timing.time_scale if timing.time_scale else
-                                 (timing.search_s_robot if p["action"] else timing.search_s_no_robot),
+                                 search_s=timing.search_s(p["action"]),
                                  wait_s=timing.wait_s(p["action"]))
         if kind == "practice_rating":
             p = self._practice
@@ -507,7 +507,7 @@ class Protocol:
                                      left_label=ts.left, right_label=ts.right, step=model.rating_step,
                                      last_threat=p["d"], last_recommendation=p["rec"], last_action=p["action"],
                                      last_threat_present=st.practice.threat_present,
-                                     last_search_s=timing.search_s_robot if p["action"] else timing.search_s_no_robot)
+                                     last_search_s=timing.search_s(p["action"]))
         if kind == "preference":
             m = key[1]
             strategy = self.strategy_order[m - 1]
@@ -543,7 +543,7 @@ class Protocol:
                                  recommendation=ms.belief.recommendation, threat_present=threat, health_lost=lost,
                                  health=ms.health - lost, health_max=model.health_start,
                                  time_units_spent=model.time_penalty * ms.action,
-                                 search_s=timing.search_s_robot if ms.action else timing.search_s_no_robot,
+                                 search_s=timing.search_s(ms.action),
                                  wait_s=timing.wait_s(ms.action))
         if kind == "rating":
             i = key[2]
@@ -552,7 +552,7 @@ class Protocol:
                                      last_threat=float(ms.mission.drone_threat[i - 1]),
                                      last_recommendation=ms.belief.recommendation, last_action=ms.action,
                                      last_threat_present=bool(ms.mission.threat_present[i - 1]),
-                                     last_search_s=timing.search_s_robot if ms.action else timing.search_s_no_robot)
+                                     last_search_s=timing.search_s(ms.action))
         if kind == "questionnaire":
             inst = st.questionnaires[key[2]]
             return steps.Questionnaire(header=self._header(key[1]), instrument=inst.id, title=inst.title,

@@ -14,11 +14,12 @@ from textual import events
 from textual.app import ComposeResult
 from textual.containers import Horizontal
 from textual.screen import Screen
-from textual.widgets import Footer, Label, Static
+from textual.widgets import Label, Static
 
 from trustgame.study.steps import MissionHeader, Step
 from trustgame.tui.formatting import mission_title
 from trustgame.tui.messages import Answered
+from trustgame.tui.widgets.keys_footer import KeysFooter
 from trustgame.tui.widgets.researcher_panel import ResearcherPanel
 
 if TYPE_CHECKING:
@@ -59,7 +60,7 @@ class StepScreen(Screen):
             yield Label(self.top_middle(), id="top-middle")
             yield Label(self.top_right(), id="top-right")
         yield from self.compose_body()
-        yield Footer()
+        yield KeysFooter()
 
     def compose_body(self) -> ComposeResult:
         yield from ()

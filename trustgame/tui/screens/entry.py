@@ -8,7 +8,9 @@ from textual import on
 from textual.app import ComposeResult
 from textual.containers import Center, Vertical
 from textual.screen import Screen
-from textual.widgets import Button, Footer, Input, Label
+from textual.widgets import Button, Input, Label
+
+from trustgame.tui.widgets.keys_footer import KeysFooter
 
 PARTICIPANT_ID = re.compile(r"[A-Za-z0-9_-]{1,32}")
 ID_RULE = "Use 1–32 letters, digits, '_' or '-' (no spaces)."
@@ -36,7 +38,7 @@ class EntryScreen(Screen):
             yield Label("", id="entry-error")
             with Center():
                 yield Button("Start", id="start", variant="primary")
-        yield Footer()
+        yield KeysFooter()
 
     def on_mount(self) -> None:
         self.query_one(Input).focus()

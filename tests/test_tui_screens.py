@@ -506,3 +506,64 @@ def test_pilot_panel_strips_cover_the_current_mission_only() -> None:
     practice = dataclasses.replace(SITE, header=steps.MissionHeader(1, 3, practice=True), belief={})
     app._remember_agent_state(practice)
     assert len(app.trust_estimates) == 3  # the practice site never enters the strips
+
+
+# -- kept screens: a site's screens are built once and load each next step in place ----------------
+SITE_B = steps.Site(steps.MissionHeader(1, 3, practice=True), 1, 40, 100, 100, 0, 0.0, 0.123, 0, 8.0, 3.5)
+OUTCOME_B = outcome(site=1, action=1, recommendation=0, threat_present=False, health_lost=0, health=100)
+RATING_A = steps.TrustRating(H, 15, 40, "How much do you trust the agent?", "Not at all", "Completely", 2,
+                             0.786, 1, 1, True, 21.1)
+RATING_B = steps.TrustRating(steps.MissionHeader(3, 3), 2, 40, "Trust now?", "None", "Full", 4,
+                             0.2, 0, 1, False, 8.0)
+
+
+async def _fresh_view(step: steps.Step) -> tuple[list[str], str | None]:
+    app = PreviewApp(step)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        return screen_lines(app), getattr(app.focused, "id", None)
+
+
+async def test_kept_screens_show_the_next_step_exactly_like_fresh_ones() -> None:
+    """Each site's screens are loaded in place; what they show (and where the focus is) must be what a
+    new screen for that step shows — no text, button state, slider value or class left from before."""
+    for first, between, second in [(SITE, outcome(), SITE_B), (outcome(), RATING_A, OUTCOME_B),
+                                   (RATING_A, SITE, RATING_B)]:
+        expected = await _fresh_view(second)
+        app = PreviewApp(first)
+        async with app.run_test(size=SIZE) as pilot:
+            await pilot.pause()
+            kept = app.screen
+            if isinstance(first, steps.Site):
+                await pilot.press("n")  # answered: buttons disabled
+            elif isinstance(first, steps.TrustRating):
+                await pilot.press("end")
+                await pilot.pause()
+                assert "100" in texts(app)  # the value line shows the answer
+                await pilot.press("enter")  # answered: slider at 100, Done enabled
+            else:
+                await pilot.click("#continue")  # press effect (-active) still showing
+            app.show_step(between)
+            await pilot.pause()
+            app.show_step(second)
+            await pilot.pause()
+            assert app.screen is kept and kept.step is second and not kept.answered
+            assert (screen_lines(app), getattr(app.focused, "id", None)) == expected, type(second).__name__
+
+
+async def test_a_kept_screen_ignores_presses_meant_for_its_previous_step() -> None:
+    app = PreviewApp(SITE)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        stale = Button.Pressed(screen.query_one("#yes", Button))  # created while SITE was shown
+        app.show_step(outcome())
+        await pilot.pause()
+        app.show_step(SITE_B)
+        await pilot.pause()
+        assert app.screen is screen
+        screen.query_one("#yes", Button).post_message(stale)
+        await pilot.pause()
+        assert not screen.answered  # not taken as the answer to SITE_B
+        await pilot.press("y")
+        assert screen.answered and screen.query_one("#yes", Button).disabled

@@ -21,7 +21,7 @@ from textual.screen import ModalScreen
 
 from trustgame.study import steps
 from trustgame.tui.messages import Answered, WithdrawRequested
-from trustgame.tui.screens import EntryScreen, StepScreen, TooSmallScreen, WithdrawDialog, screen_for
+from trustgame.tui.screens import SCREEN_FOR_STEP, EntryScreen, StepScreen, TooSmallScreen, WithdrawDialog, screen_for
 from trustgame.tui.screens.dialogs import MIN_WIDTH, too_small
 from trustgame.tui.widgets.researcher_panel import PANEL_WIDTH, ResearcherPanel
 
@@ -70,6 +70,7 @@ class TrustGameApp(App[None]):
         self._panel_mission: int | None = None  # mission whose estimates/ratings the panel's strips show
         self._signals_installed: list[int] = []
         self._withdraw_open = False
+        self._kept_screens: dict[type[StepScreen], StepScreen] = {}  # one per REUSABLE screen class
 
     # -- start-up ----------------------------------------------------------------------------------
     def on_mount(self) -> None:
@@ -113,15 +114,30 @@ class TrustGameApp(App[None]):
         """Replace the current step screen (and any dialog over it) with the screen for ``step``."""
         if isinstance(step, steps.Site):
             self._remember_agent_state(step)
-        screen = screen_for(step)
         while isinstance(self.screen, ModalScreen):
             self.pop_screen()
         self._withdraw_open = False
+        screen = self._screen_for(step)
         if isinstance(self.screen, (StepScreen, EntryScreen)):
             self.switch_screen(screen)
         else:
             self.push_screen(screen)
         self.check_terminal_size()
+
+    def _screen_for(self, step: steps.Step) -> StepScreen:
+        """The screen for ``step``: the kept one of its class, loaded with ``step``, or a new one."""
+        cls = SCREEN_FOR_STEP.get(type(step))
+        if cls is None or not cls.REUSABLE:
+            return screen_for(step)
+        kept = self._kept_screens.get(cls)
+        if kept is not None and kept.is_mounted:
+            kept.load(step)
+            return kept
+        screen = screen_for(step)
+        if kept is None:  # installed: Textual keeps it (mounted) when another screen replaces it
+            self.install_screen(screen, f"kept-{cls.__name__}")
+            self._kept_screens[cls] = screen
+        return screen
 
     def on_answered(self, message: Answered) -> None:
         self.record_answer(message)

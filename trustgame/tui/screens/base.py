@@ -2,19 +2,25 @@
 
 It owns what all step screens share: the top bar (mission, or the practice tag), the pilot banner and the
 researcher panel (pilot mode only), the footer, the terminal-size check, and the *answer-once* guard:
-:meth:`answer` posts :class:`Answered` at most once per screen, so a double key press or a click during
-the hand-off to the next screen can never record a choice twice.
+:meth:`answer` posts :class:`Answered` at most once per shown step, so a double key press or a click
+during the hand-off to the next screen can never record a choice twice.
+
+Screens of the steps that repeat every site (``REUSABLE``) are built once and then :meth:`load` each
+new step in place: building, styling and laying out a whole screen per site was most of the UI's cost.
+A load resets everything a fresh screen would start with (texts, enabled buttons, focus, the guard),
+and an input message created before the load is not taken as an answer to the new step.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from textual import events
+from textual import _time, events
 from textual.app import ComposeResult
 from textual.containers import Horizontal
+from textual.message import Message
 from textual.screen import Screen
-from textual.widgets import Label, Static
+from textual.widgets import Button, Label, Static
 
 from trustgame.study.steps import MissionHeader, Step
 from trustgame.tui.formatting import mission_title
@@ -34,10 +40,14 @@ class StepScreen(Screen):
     TITLE_TEXT = ""
     """Top-bar title for steps outside a mission (consent, break, end)."""
 
+    REUSABLE = False
+    """True for screens that can :meth:`load` the next step of their type in place (the App keeps one)."""
+
     def __init__(self, step: Step) -> None:
         super().__init__()
         self.step = step
         self.answered = False
+        self._loaded_at = _time.get_time()  # messages older than this belong to an earlier step
 
     @property
     def game(self) -> TrustGameApp:
@@ -78,10 +88,40 @@ class StepScreen(Screen):
         return ""
 
     def on_mount(self) -> None:
-        if self.header is not None and self.header.practice:
-            self.query_one("#top-left", Label).add_class("-practice")
+        self._show_common()
+
+    def _show_common(self) -> None:
+        """The top bar's practice tag and the researcher panel, for the current step."""
+        self.query_one("#top-left", Label).set_class(self.header is not None and self.header.practice, "-practice")
         if getattr(self.app, "pilot", False):
             self.game.refresh_researcher_panel(self)
+
+    # -- showing the next step in place ------------------------------------------------------------
+    def load(self, step: Step) -> None:
+        """Show ``step`` on this mounted screen exactly as a fresh screen for it would start."""
+        if not self.REUSABLE:
+            raise TypeError(f"{type(self).__name__} cannot show another step in place")
+        self.step = step
+        self.answered = False
+        self._loaded_at = _time.get_time()
+        set_text(self.query_one("#top-left", Label), self.top_left())
+        set_text(self.query_one("#top-middle", Label), self.top_middle())
+        set_text(self.query_one("#top-right", Label), self.top_right())
+        self.set_focus(None)  # as on a fresh screen: the subclass (or auto-focus on resume) decides
+        for button in self.query(Button):
+            button.remove_class("-active")  # a press effect still showing would make Button ignore clicks
+        self.load_body()
+        self._show_common()
+        self.refresh_bindings()
+
+    def load_body(self) -> None:
+        """Subclasses of a ``REUSABLE`` screen: update the body for ``self.step``."""
+        raise NotImplementedError
+
+    def is_stale(self, message: Message) -> bool:
+        """True for an input message created before the current step was loaded (a press meant for
+        the previous step this screen showed)."""
+        return message.time < self._loaded_at
 
     def on_resize(self, event: events.Resize) -> None:
         check = getattr(self.app, "check_terminal_size", None)
@@ -101,3 +141,9 @@ class StepScreen(Screen):
         """The Protocol refused the answer: let the participant try again."""
         self.answered = False
         self.notify(reason, severity="error", title="Please check your answer")
+
+
+def set_text(label: Label, text: str) -> None:
+    """Update ``label`` only if its text changes (an update re-lays the label out)."""
+    if str(label.content) != text:
+        label.update(text)

@@ -12,11 +12,12 @@ from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Center, Vertical
+from textual.timer import Timer
 from textual.widgets import Button, Label, ProgressBar
 
 from trustgame.study.steps import Outcome
 from trustgame.tui.formatting import bar, outcome_sentence, seconds, site_counter
-from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.screens.base import StepScreen, set_text
 
 TICK_S = 0.05
 
@@ -25,6 +26,7 @@ class OutcomeScreen(StepScreen):
     """Answer: ``None`` once the result has been shown and acknowledged (Enter or Continue)."""
 
     step: Outcome
+    REUSABLE = True
     BINDINGS = [
         Binding("enter", "acknowledge", "Continue", priority=True),  # priority: shown while the button has focus
         Binding("s", "skip_wait", "Skip wait (pilot)"),
@@ -36,26 +38,57 @@ class OutcomeScreen(StepScreen):
         self.searching = step.wait_s > 0
         self._last_tick: float | None = None
         self._active = True
+        self._timer: Timer | None = None
 
     def compose_body(self) -> ComposeResult:
         o = self.step
-        how = "with the armored robot" if o.action == 1 else "without the armored robot"
         with Vertical(id="body", classes="outcome-page"):
-            yield Label(f"Searching site {o.site} {how}…", id="searching", classes="section")
+            yield Label(self.searching_text(), id="searching", classes="section")
             yield ProgressBar(total=100, show_eta=False, id="search-progress")
             with Vertical(id="result"):
                 yield Label(outcome_sentence(o), id="outcome-text",
                             classes="threat" if o.threat_present else "clear")
-                yield Label(f"This site took {seconds(o.search_s)}.", id="site-time")
-                frac = o.health / o.health_max if o.health_max else 0.0
-                yield Label(f"Health  {bar(frac, 30)}  {o.health:g} / {o.health_max:g}", id="health-after")
+                yield Label(self.site_time_text(), id="site-time")
+                yield Label(self.health_text(), id="health-after")
                 with Center():
                     yield Button("Continue", id="continue", variant="primary", disabled=True)
+
+    def searching_text(self) -> str:
+        how = "with the armored robot" if self.step.action == 1 else "without the armored robot"
+        return f"Searching site {self.step.site} {how}…"
+
+    def site_time_text(self) -> str:
+        return f"This site took {seconds(self.step.search_s)}."
+
+    def health_text(self) -> str:
+        o = self.step
+        frac = o.health / o.health_max if o.health_max else 0.0
+        return f"Health  {bar(frac, 30)}  {o.health:g} / {o.health_max:g}"
 
     def top_middle(self) -> str:
         return site_counter(self.step.header, self.step.site, self.step.n_sites)
 
     def on_mount(self) -> None:
+        self._start()
+
+    def load_body(self) -> None:
+        o = self.step
+        self._stop_timer()
+        self.elapsed = 0.0
+        self.searching = o.wait_s > 0
+        self._last_tick = None
+        self._active = True
+        set_text(self.query_one("#searching", Label), self.searching_text())
+        self.query_one(ProgressBar).update(progress=0)
+        text = self.query_one("#outcome-text", Label)
+        set_text(text, outcome_sentence(o))
+        text.set_classes("threat" if o.threat_present else "clear")
+        set_text(self.query_one("#site-time", Label), self.site_time_text())
+        set_text(self.query_one("#health-after", Label), self.health_text())
+        self.query_one("#continue", Button).disabled = True
+        self._start()
+
+    def _start(self) -> None:
         if self.searching:
             self.query_one("#result").display = False
             self._last_tick = time.monotonic()
@@ -80,10 +113,13 @@ class OutcomeScreen(StepScreen):
         self._active = True
         self._last_tick = time.monotonic()
 
-    def _finish(self) -> None:
-        if getattr(self, "_timer", None) is not None:
+    def _stop_timer(self) -> None:
+        if self._timer is not None:
             self._timer.stop()
             self._timer = None
+
+    def _finish(self) -> None:
+        self._stop_timer()
         self.searching = False
         self.query_one(ProgressBar).update(progress=100)
         self.query_one("#searching", Label).update(f"Search of site {self.step.site} complete.")
@@ -109,5 +145,6 @@ class OutcomeScreen(StepScreen):
             self.answer(None)
 
     @on(Button.Pressed, "#continue")
-    def pressed(self) -> None:
-        self.action_acknowledge()
+    def pressed(self, event: Button.Pressed) -> None:
+        if not self.is_stale(event):
+            self.action_acknowledge()

@@ -14,7 +14,7 @@ from textual.widgets import Button, Label
 
 from trustgame.study.steps import InitialTrust, Preference, TrustRating
 from trustgame.tui.formatting import last_interaction_lines, site_counter
-from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.screens.base import StepScreen, set_text
 from trustgame.tui.widgets.rating_scale import RatingScale
 from trustgame.tui.widgets.trust_slider import TrustSlider
 
@@ -25,6 +25,7 @@ class SliderQuestionScreen(StepScreen):
     """One prompt, one :class:`RatingScale`, a Done button. Answer: the slider's int value."""
 
     step: Preference | InitialTrust | TrustRating
+    REUSABLE = True
     BINDINGS = [Binding("enter", "submit", "Done")]
 
     def compose_body(self) -> ComposeResult:
@@ -43,20 +44,34 @@ class SliderQuestionScreen(StepScreen):
     def on_mount(self) -> None:
         self.query_one(TrustSlider).focus()
 
+    def load_body(self) -> None:
+        step = self.step
+        self.load_context()
+        set_text(self.query_one("#prompt", Label), step.prompt)
+        self.query_one(RatingScale).reset(step.left_label, step.right_label, step=step.step)
+        set_text(self.query_one("#key-hint", Label), KEY_HINT.format(step=step.step))
+        self.query_one("#done", Button).disabled = True
+        self.query_one(TrustSlider).focus()
+
+    def load_context(self) -> None:
+        """Update what :meth:`compose_context` shows."""
+
     @property
     def value(self) -> int | None:
         return self.query_one(TrustSlider).value
 
     def on_trust_slider_changed(self, event: TrustSlider.Changed) -> None:
-        self.query_one("#done", Button).disabled = event.value is None
+        # the slider's value now, not the event's: a change queued before a load must not enable Done
+        self.query_one("#done", Button).disabled = self.value is None
 
     def action_submit(self) -> None:
         if self.value is not None:
             self.answer(self.value)
 
     @on(Button.Pressed, "#done")
-    def done(self) -> None:
-        self.action_submit()
+    def done(self, event: Button.Pressed) -> None:
+        if not self.is_stale(event):
+            self.action_submit()
 
 
 class PreferenceScreen(SliderQuestionScreen):
@@ -73,7 +88,13 @@ class TrustRatingScreen(SliderQuestionScreen):
     step: TrustRating
 
     def compose_context(self) -> ComposeResult:
-        yield Label("\n".join(last_interaction_lines(self.step)), id="last-interaction", classes="context")
+        yield Label(self.context_text(), id="last-interaction", classes="context")
+
+    def context_text(self) -> str:
+        return "\n".join(last_interaction_lines(self.step))
+
+    def load_context(self) -> None:
+        set_text(self.query_one("#last-interaction", Label), self.context_text())
 
     def top_middle(self) -> str:
         return site_counter(self.step.header, self.step.site, self.step.n_sites)

@@ -50,11 +50,25 @@ class RatingScale(Vertical):
     def value(self) -> int | None:
         return self.slider.value
 
+    def reset(self, left_label: str, right_label: str, *, step: int = 2) -> None:
+        """Start over as a fresh scale with these anchors: unanswered, and no change message (a
+        reset is not an answer)."""
+        self.left_label, self.right_label = left_label, right_label
+        for label, text in ((self.query_one(".anchor-left", Label), left_label),
+                            (self.query_one(".anchor-right", Label), right_label)):
+            if str(label.content) != text:
+                label.update(text)
+        self.slider.reset(step=step)
+        self._show_value()
+
     def on_trust_slider_changed(self, event: TrustSlider.Changed) -> None:
+        self._show_value()
+
+    def _show_value(self) -> None:
+        # the slider's value now, not the message's: one queued before a reset is out of date
+        value = self.slider.value
         label = self.query_one(".rating-value", Label)
-        if event.value is None:
-            label.update(UNANSWERED_HINT)
-            label.remove_class("-answered")
-        else:
-            label.update(str(event.value))
-            label.add_class("-answered")
+        text = UNANSWERED_HINT if value is None else str(value)
+        if str(label.content) != text:
+            label.update(text)
+        label.set_class(value is not None, "-answered")

@@ -85,6 +85,18 @@ class TrustSlider(Widget, can_focus=True):
         # set without calling watchers: constructing a slider is not a participant's answer
         self.set_reactive(TrustSlider.value, self.validate_value(value))
 
+    def reset(self, *, step: int | None = None) -> None:
+        """Back to unanswered (optionally on another step grid) without posting ``Changed``."""
+        if step is not None:
+            if step <= 0 or (self.maximum - self.minimum) % step:
+                raise ValueError(f"slider range {self.minimum}..{self.maximum} is not a whole number of steps of {step}")
+            self.step = step
+        if self._dragging:
+            self._dragging = False
+            self.release_mouse()
+        self.set_reactive(TrustSlider.value, None)
+        self.refresh()
+
     # -- value rules -------------------------------------------------------------------------------
     def validate_value(self, value: int | float | None) -> int | None:
         if value is None:

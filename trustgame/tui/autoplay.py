@@ -224,9 +224,12 @@ class Hands:
 
         Scroll offsets change at once, on-screen regions only at the next refresh (and a focus change
         or a RadioSet may scroll again after that); clicking in between would hit whatever used to be
-        there. So wait for refreshes until the scroll offsets stay put across one.
+        there. So wait for refreshes until the scroll offsets stay put across one — unless no container
+        around the widget can scroll at all (the site and rating screens), when there is nothing to wait for.
         """
         containers = [node for node in widget.ancestors if isinstance(node, Widget)]
+        if not any(node.max_scroll_x or node.max_scroll_y or node.scroll_offset for node in containers):
+            return  # nothing around it scrolls: it is already where the screen shows it (no refresh to wait for)
         widget.scroll_visible(animate=False, immediate=True)
         for _ in range(20):
             offsets = [node.scroll_offset for node in containers]

@@ -26,6 +26,7 @@ from trustgame.study.steps import MissionHeader, Step
 from trustgame.tui.formatting import mission_title
 from trustgame.tui.messages import Answered
 from trustgame.tui.widgets.keys_footer import KeysFooter
+from trustgame.tui.widgets.labels import set_text
 from trustgame.tui.widgets.researcher_panel import ResearcherPanel
 
 if TYPE_CHECKING:
@@ -141,9 +142,3 @@ class StepScreen(Screen):
         """The Protocol refused the answer: let the participant try again."""
         self.answered = False
         self.notify(reason, severity="error", title="Please check your answer")
-
-
-def set_text(label: Label, text: str) -> None:
-    """Update ``label`` only if its text changes (an update re-lays the label out)."""
-    if str(label.content) != text:
-        label.update(text)

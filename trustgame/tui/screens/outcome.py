@@ -17,7 +17,8 @@ from textual.widgets import Button, Label, ProgressBar
 
 from trustgame.study.steps import Outcome
 from trustgame.tui.formatting import bar, outcome_sentence, seconds, site_counter
-from trustgame.tui.screens.base import StepScreen, set_text
+from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.widgets.labels import set_text
 
 TICK_S = 0.05
 
@@ -122,7 +123,7 @@ class OutcomeScreen(StepScreen):
         self._stop_timer()
         self.searching = False
         self.query_one(ProgressBar).update(progress=100)
-        self.query_one("#searching", Label).update(f"Search of site {self.step.site} complete.")
+        set_text(self.query_one("#searching", Label), f"Search of site {self.step.site} complete.")
         self.query_one("#result").display = True
         button = self.query_one("#continue", Button)
         button.disabled = False

@@ -18,6 +18,7 @@ from textual.widgets import Button, Label, RadioSet
 
 from trustgame.study.steps import Questionnaire, QuestionItem
 from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.widgets.labels import set_text
 from trustgame.tui.widgets.likert import LikertScale
 from trustgame.tui.widgets.rating_scale import RatingScale
 from trustgame.tui.widgets.trust_slider import TrustSlider
@@ -120,7 +121,7 @@ class QuestionnaireScreen(StepScreen):
 
     def _update_status(self) -> None:
         missing = self.missing
-        self.query_one("#q-status", Label).update(unanswered_message(missing))
+        set_text(self.query_one("#q-status", Label), unanswered_message(missing))
         self.query_one("#continue", Button).disabled = bool(missing)
 
     def answer_value(self) -> dict[str, tuple[int, float]]:

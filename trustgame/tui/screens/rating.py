@@ -14,7 +14,8 @@ from textual.widgets import Button, Label
 
 from trustgame.study.steps import InitialTrust, Preference, TrustRating
 from trustgame.tui.formatting import last_interaction_lines, site_counter
-from trustgame.tui.screens.base import StepScreen, set_text
+from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.widgets.labels import set_text
 from trustgame.tui.widgets.rating_scale import RatingScale
 from trustgame.tui.widgets.trust_slider import TrustSlider
 

@@ -13,7 +13,8 @@ from textual.widgets import Button, Label
 
 from trustgame.study.steps import Site
 from trustgame.tui.formatting import bar, clock, percent, recommendation_sentence, seconds, site_counter
-from trustgame.tui.screens.base import StepScreen, set_text
+from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.widgets.labels import set_text
 
 GAUGE_WIDTH = 24
 

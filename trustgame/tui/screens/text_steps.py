@@ -11,6 +11,7 @@ from textual.widgets import Button, Label, Markdown
 from trustgame.study.steps import Break, Consent, End, Instructions
 from trustgame.tui.messages import WithdrawRequested
 from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.widgets.labels import set_text
 
 
 CONSENT_HINT = "↑ ↓ scroll · Tab goes to the buttons · Enter chooses the highlighted button"
@@ -83,6 +84,7 @@ class InstructionsScreen(StepScreen):
     def __init__(self, step: Instructions) -> None:
         super().__init__(step)
         self.page = 0
+        self._page_in_markdown = 0  # compose renders page 1; re-parsing it on mount was wasted work
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="body", classes="text-page"):
@@ -111,11 +113,12 @@ class InstructionsScreen(StepScreen):
     def _update_counter(self, *_: object) -> None:
         n = max(len(self.step.pages), 1)
         more = " · ↓ more below" if self.more_below else ""
-        self.query_one("#page-counter", Label).update(f"Page {self.page + 1} of {n}{more}")
+        set_text(self.query_one("#page-counter", Label), f"Page {self.page + 1} of {n}{more}")
 
     def _show_page(self) -> None:
-        if self.step.pages:
+        if self.step.pages and self.page != self._page_in_markdown:
             self.query_one("#page-text", Markdown).update(self.step.pages[self.page])
+            self._page_in_markdown = self.page
         self.query_one("#back", Button).disabled = self.page == 0
         self.query_one("#next", Button).label = self.LAST_PAGE_LABEL if self.last_page else "Next →"
         self.query_one("#body", VerticalScroll).scroll_home(animate=False)

@@ -13,6 +13,7 @@ from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Label
 
+from trustgame.tui.widgets.labels import set_text
 from trustgame.tui.widgets.trust_slider import TrustSlider
 
 UNANSWERED_HINT = "Move the slider to answer  (← → keys, or click on the line)"
@@ -56,8 +57,7 @@ class RatingScale(Vertical):
         self.left_label, self.right_label = left_label, right_label
         for label, text in ((self.query_one(".anchor-left", Label), left_label),
                             (self.query_one(".anchor-right", Label), right_label)):
-            if str(label.content) != text:
-                label.update(text)
+            set_text(label, text)
         self.slider.reset(step=step)
         self._show_value()
 
@@ -68,7 +68,5 @@ class RatingScale(Vertical):
         # the slider's value now, not the message's: one queued before a reset is out of date
         value = self.slider.value
         label = self.query_one(".rating-value", Label)
-        text = UNANSWERED_HINT if value is None else str(value)
-        if str(label.content) != text:
-            label.update(text)
+        set_text(label, UNANSWERED_HINT if value is None else str(value))
         label.set_class(value is not None, "-answered")

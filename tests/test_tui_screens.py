@@ -567,3 +567,29 @@ async def test_a_kept_screen_ignores_presses_meant_for_its_previous_step() -> No
         assert not screen.answered  # not taken as the answer to SITE_B
         await pilot.press("y")
         assert screen.answered and screen.query_one("#yes", Button).disabled
+
+
+async def test_kept_screens_in_pilot_mode_follow_the_panel_and_the_terminal_size() -> None:
+    """A kept screen shows the new site's agent state, the panel state the researcher chose on another
+    screen, and the terminal size it got while it was not shown."""
+    site_c = steps.Site(H, 16, 40, 80, 100, 3, 410, 0.3, 0, 21.1, 6.7, belief=dict(BELIEF, w_r=0.5, p_follow=0.33),
+                        strategy="non_learner")
+    app = PreviewApp(SITE, pilot=True)
+    async with app.run_test(size=WIDE) as pilot:
+        await pilot.pause()
+        kept = app.screen
+        app.show_step(outcome())
+        await pilot.pause()
+        await pilot.press("r")  # hidden on the outcome screen
+        await pilot.resize_terminal(100, 30)
+        await pilot.pause()
+        app.show_step(site_c)
+        await pilot.pause()
+        assert app.screen is kept
+        panel = kept.query_one(ResearcherPanel)
+        assert not panel.display and kept.query_one("#topbar").region.width == 100
+        await pilot.press("r")
+        assert panel.display and panel.has_class("-overlay")
+        content = str(panel.render())
+        assert "agent: non_learner" in content and "P(follow) 0.33" in content and "→ recommends NOT USE" in content
+        assert "The intelligent agent recommends: do NOT use the armored robot" in texts(app)

@@ -112,6 +112,8 @@ class StepScreen(Screen):
         for button in self.query(Button):
             button.remove_class("-active")  # a press effect still showing would make Button ignore clicks
         self.load_body()
+        if self.is_current and self.focused is None:
+            self.focus_next()  # loaded while already shown: no screen resume will auto-focus it
         self._show_common()
         self.refresh_bindings()
 

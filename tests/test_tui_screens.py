@@ -593,3 +593,16 @@ async def test_kept_screens_in_pilot_mode_follow_the_panel_and_the_terminal_size
         content = str(panel.render())
         assert "agent: non_learner" in content and "P(follow) 0.33" in content and "→ recommends NOT USE" in content
         assert "The intelligent agent recommends: do NOT use the armored robot" in texts(app)
+
+
+async def test_site_clock_keeps_ticking_under_the_withdraw_dialog() -> None:
+    app = PreviewApp(SITE)
+    app.live_clock = True
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        assert str(screen.query_one("#top-right", Label).content) == "Time 06:42"
+        await pilot.press("ctrl+q")
+        assert isinstance(app.screen, WithdrawDialog)
+        await pilot.pause(1.2)  # the site is still seen behind the dialog: its clock goes on
+        assert str(screen.query_one("#top-right", Label).content) == "Time 06:43"

@@ -94,7 +94,7 @@ class SiteScreen(StepScreen):
 
     def _tick(self) -> None:
         if not self.is_current:
-            return  # a kept screen ticks on while another step is shown: nothing to update
+            return  # kept while another step is shown (behind a dialog it is still seen, and ticks)
         elapsed = time.monotonic() - self._shown_at
         set_text(self.query_one("#top-right", Label), f"Time {clock(self.step.mission_clock_s + elapsed)}")
 

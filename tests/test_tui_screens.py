@@ -425,6 +425,13 @@ async def test_signal_exits_cleanly_without_a_session() -> None:
         app.handle_signal(signal.SIGHUP)
         await pilot.pause()
     assert app.return_code == 128 + signal.SIGHUP
+    assert app.exit_watchdog is None  # headless: never arm os._exit inside a test process
+    # in a real terminal a watchdog ends the process if a wedged driver ever blocks the clean exit
+    watchdog = app.arm_exit_watchdog(129)
+    try:
+        assert watchdog.daemon and watchdog.interval == app.EXIT_GRACE_S and watchdog.args == (129,)
+    finally:
+        watchdog.cancel()
 
 
 LONG_QUESTIONNAIRE = steps.Questionnaire(

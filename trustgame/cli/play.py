@@ -40,6 +40,8 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
                        run_mode="pilot" if pilot else "real", pilot=pilot, locked=getattr(args, "locked", False),
                        order=getattr(args, "order", None))
         app.run()
+    if app.exit_watchdog is not None:  # the clean exit after SIGHUP/SIGTERM finished in time
+        app.exit_watchdog.cancel()
     if app.protocol is not None:
         step = app.protocol.step
         from trustgame.study import steps

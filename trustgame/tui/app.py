@@ -10,6 +10,7 @@ cleanly, and the agent's internals are only ever shown in pilot mode.
 from __future__ import annotations
 
 import asyncio
+import os
 import signal
 import threading
 from pathlib import Path
@@ -62,6 +63,7 @@ class TrustGameApp(App[None]):
         self._panel_auto_hidden = False  # hidden by a narrow terminal, not by the researcher
         self.live_clock = True  # tests turn the site screen's ticking clock off for stable snapshots
         self.suspended = False
+        self.exit_watchdog: threading.Timer | None = None
         self.last_belief: dict[str, Any] = {}
         self.last_strategy = ""
         self.last_recommendation: int | None = None
@@ -191,10 +193,25 @@ class TrustGameApp(App[None]):
                 continue
             self._signals_installed.append(sig)
 
+    EXIT_GRACE_S = 5.0
+    """After SIGHUP/SIGTERM the session is already saved and its lock released; if a clean exit has not
+    finished by then (a dead terminal can wedge the driver), the process ends anyway, so it can neither
+    spin nor keep the participant from reconnecting."""
+
     def handle_signal(self, sig: int) -> None:
         """SIGHUP (connection lost) or SIGTERM: mark the session suspended and exit cleanly."""
         self.suspend_session(f"signal {signal.Signals(sig).name}")
+        if not self.is_headless:  # a real terminal (and never inside a test process)
+            self.exit_watchdog = self.arm_exit_watchdog(128 + int(sig))
         self.exit(return_code=128 + int(sig))
+
+    def arm_exit_watchdog(self, code: int) -> threading.Timer:
+        """End the process with ``code`` after :attr:`EXIT_GRACE_S` unless cancelled (the CLI cancels it
+        once ``run()`` has returned)."""
+        watchdog = threading.Timer(self.EXIT_GRACE_S, os._exit, args=(code,))
+        watchdog.daemon = True
+        watchdog.start()
+        return watchdog
 
     def suspend_session(self, reason: str) -> None:
         protocol = self.protocol

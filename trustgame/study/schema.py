@@ -74,7 +74,7 @@ _TRIAL = _ID_COLUMNS + (
 
 _MISSION = _ID_COLUMNS + (
     Column("order_index", "Index of the counterbalanced strategy order of the session", "", "0..number of orders − 1"),
-    Column("preference_health", "Pre-mission preference slider: weight on health", "percent", "0..100 (0 = only time, 100 = only health)"),
+    Column("preference_health", "Pre-mission preference slider: weight on health (slider value / 100)", "weight", "0..1 (0 = only time, 1 = only health)"),
     Column("initial_trust", "Trust rating before the first site", "slider points", "0..100"),
     Column("end_trust", "Trust rating after the last site", "slider points", "0..100"),
     Column("mean_trust", "Mean of the ratings after sites 1..n_sites", "slider points", "0..100"),

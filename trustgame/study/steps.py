@@ -40,9 +40,8 @@ class MissionHeader:
 
 
 @dataclass(frozen=True)
-class Preference:
-    """Pre-mission preference slider. Answer: int 0..100, the weight on health in percent
-    (0 = only time matters, 100 = only health matters)."""
+class SliderQuestion:
+    """A single 0..100 slider question with anchors (base of the pre-mission steps)."""
 
     header: MissionHeader
     prompt: str
@@ -52,14 +51,14 @@ class Preference:
 
 
 @dataclass(frozen=True)
-class InitialTrust:
-    """Trust rating before the first site. Answer: int 0..100 in steps of ``step``."""
+class Preference(SliderQuestion):
+    """Pre-mission preference slider. Answer: int 0..100, the weight on health in percent
+    (0 = only time matters, 100 = only health matters); recorded as preference_health = answer / 100."""
 
-    header: MissionHeader
-    prompt: str
-    left_label: str
-    right_label: str
-    step: int
+
+@dataclass(frozen=True)
+class InitialTrust(SliderQuestion):
+    """Trust rating before the first site. Answer: int 0..100 in steps of ``step``."""
 
 
 @dataclass(frozen=True)

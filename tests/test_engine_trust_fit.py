@@ -58,3 +58,18 @@ def test_single_rating_hits_the_bounds_not_infinity():
     est = trust.fit(trust.initial_guess([0.5]), np.array([[0.5]]), np.zeros((1, 1)), np.zeros((1, 1)), B)[0]
     assert max(est[0], est[1]) == pytest.approx(500.0)
     assert trust.beta_mean(est, 0, 0) == pytest.approx(0.5, abs=1e-3)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_warm_started_refits_along_a_mission_stay_at_the_optimum(seed):
+    """The agent's real use: one new rating per site, refit from the previous estimate."""
+    rng = np.random.default_rng(100 + seed)
+    t, ns, nf = synthetic(rng, 41, rng.uniform([5, 5, 2, 2], [150, 150, 40, 40]))
+    theta = trust.initial_guess(t[:1])
+    for k in range(1, 42):
+        theta = trust.fit(theta, t[None, :k], ns[None, :k], nf[None, :k], B)
+        if k in (2, 5, 10, 20, 41):
+            ref = trust.fit_scipy(trust.initial_guess(t[:1])[0], t[:k], ns[:k], nf[:k], B)
+            ll = trust.log_likelihood(theta, t[None, :k], ns[None, :k], nf[None, :k])[0]
+            ll_ref = trust.log_likelihood(ref[None], t[None, :k], ns[None, :k], nf[None, :k])[0]
+            assert ll >= ll_ref - 1e-6, (k, ll, ll_ref)

@@ -24,8 +24,10 @@ from trustgame.engine.config import TrustBounds
 _DECREMENT_TOL = 1e-4
 """Stop after a step whose Newton decrement g·H⁻¹·g was below this: by quadratic convergence the
 remaining gap in log-likelihood is then ~1e-9 (measured), far below what moves a recommendation."""
-_FULL_STEP_DECREMENT = 1e-2
-"""Below this Newton decrement a full unclipped step is taken without a line search (quadratic region)."""
+_FULL_STEP_DECREMENT = 0.1
+"""Below this Newton decrement (λ² with λ ≈ 0.3, the classic quadratic-phase bound of damped Newton) a
+full unclipped step is taken without evaluating the likelihood; convergence is still judged by
+``_DECREMENT_TOL``, so only the path changes, not the optimum (tested against scipy)."""
 
 
 def ratings_to_trust(rating: ArrayLike, clip: tuple[float, float]) -> np.ndarray:

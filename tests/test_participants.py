@@ -82,3 +82,19 @@ def test_lock_refuses_bad_id_and_mode(tmp_path):
     with pytest.raises(ValueError, match="real, pilot, sim"):
         with participant_lock(tmp_path, "demo", "P01"):
             pass
+
+
+def test_codes_file_lists_allowed_participant_ids(tmp_path):
+    from trustgame.study.participants import load_allowed_ids
+
+    f = tmp_path / "codes.txt"
+    f.write_text("# study 3 codes\nP07-k3v9x2\n\nP08-q8m2zz  # second\n", encoding="utf-8")
+    assert load_allowed_ids(f) == {"P07-k3v9x2", "P08-q8m2zz"}
+    f.write_text("P07\nbad id\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="line 2"):
+        load_allowed_ids(f)
+    f.write_text("# nothing\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="no participant IDs"):
+        load_allowed_ids(f)
+    with pytest.raises(ValueError, match="cannot read"):
+        load_allowed_ids(tmp_path / "missing.txt")

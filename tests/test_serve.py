@@ -215,3 +215,12 @@ def test_each_tab_runs_play_without_an_id_so_the_code_screen_comes_first(tmp_pat
                    "--study", str(tmp_path / "s.toml")]
     assert shlex.split(app_command(TRUSTGAME, "rel", pilot=True))[-1] == "--pilot"
     assert Path(shlex.split(app_command(TRUSTGAME, "rel"))[3]).is_absolute()
+    # with an allow-list every tab's entry screen accepts only the listed participant IDs
+    assert shlex.split(app_command(TRUSTGAME, "rel", codes=tmp_path / "codes.txt"))[-2:] == [
+        "--codes", str(tmp_path / "codes.txt")]
+
+
+def test_serve_refuses_a_broken_codes_file(tmp_path: Path, capsys) -> None:
+    (tmp_path / "codes.txt").write_text("not an id!\n", encoding="utf-8")
+    assert main(["serve", "--codes", str(tmp_path / "codes.txt"), "--sessions-dir", str(tmp_path / "s")]) == 2
+    assert "codes file" in capsys.readouterr().err

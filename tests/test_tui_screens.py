@@ -398,6 +398,22 @@ async def test_consent_enter_never_agrees_and_footer_shows_the_keys() -> None:
         assert app.answers == [True]
 
 
+async def test_entry_screen_refuses_ids_not_on_the_codes_list(tmp_path) -> None:
+    from studies import tiny_study
+
+    app = TrustGameApp(None, study=tiny_study(), sessions_root=tmp_path, run_mode="real",
+                       allowed_ids=frozenset({"P07-k3v9x2"}))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press(*"P08", "enter")  # a valid ID, but someone else's guess
+        assert "not on this study's list" in str(app.screen.query_one("#entry-error").content)
+        assert app.protocol is None and not (tmp_path / "real").exists()
+        app.screen.query_one("#participant-id").value = ""
+        await pilot.press(*"P07-k3v9x2", "enter")
+        await pilot.pause()
+        assert app.protocol is not None and app.protocol.participant_id == "P07-k3v9x2"
+
+
 def test_pilot_mode_refuses_real_sessions() -> None:
     import pytest
 

@@ -18,6 +18,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="kiosk/SSH mode: no pilot mode, no researcher panel, participant ID required")
     p.add_argument("--order", type=int, metavar="K", help="force counterbalancing order K (default: least used)")
     p.add_argument("--time-scale", type=float, metavar="X", help="multiply the real search waits (0 = none)")
+    p.add_argument("--codes", metavar="FILE",
+                   help="only the participant IDs listed in FILE may start or resume a session on the entry screen")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,12 +35,19 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
     if getattr(args, "locked", False) and not args.participant:
         raise CliError("--locked needs --participant ID")
     study = load_study_arg(args, getattr(args, "time_scale", None))
+    allowed = None
+    if getattr(args, "codes", None):
+        from trustgame.study.participants import load_allowed_ids
+
+        allowed = load_allowed_ids(args.codes)
+        if args.participant and args.participant not in allowed:
+            raise CliError(f"participant {args.participant!r} is not in the codes file {args.codes}")
     from trustgame.tui.app import make_app
 
     with user_errors():
         app = make_app(study=study, sessions_root=Path(args.sessions_dir), participant_id=args.participant,
                        run_mode="pilot" if pilot else "real", pilot=pilot, locked=getattr(args, "locked", False),
-                       order=getattr(args, "order", None))
+                       order=getattr(args, "order", None), allowed_ids=allowed)
         app.run()
     if app.exit_watchdog is not None:  # the clean exit after SIGHUP/SIGTERM finished in time
         app.exit_watchdog.cancel()

@@ -24,6 +24,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-sessions", type=int, default=DEFAULT_MAX_SESSIONS, metavar="N",
                    help=f"browser tabs allowed to run at once (default {DEFAULT_MAX_SESSIONS})")
     p.add_argument("--trustgame", metavar="PATH", help="the trustgame executable each tab runs (default: this one)")
+    p.add_argument("--codes", metavar="FILE",
+                   help="allow-list of participant IDs (one per line); without it any valid ID starts or resumes "
+                        "a session, so anyone who reaches the page could resume someone else's")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,7 +52,19 @@ def run(args: argparse.Namespace) -> int:
         sessions.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CliError(f"cannot create the sessions folder {sessions}: {exc.strerror}") from None
-    command = app_command(find_trustgame(args.trustgame), sessions, study=args.study, pilot=args.pilot)
+    if args.codes:
+        from trustgame.study.participants import load_allowed_ids
+
+        try:
+            n_codes = len(load_allowed_ids(args.codes))  # a broken list fails now, not in every tab
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+        print(f"trustgame serve: {n_codes} participant code(s) allowed ({args.codes})", file=sys.stderr)
+    else:
+        print("trustgame serve: no --codes FILE: any valid participant ID can start or resume a session; "
+              "give participants unguessable IDs listed in a codes file", file=sys.stderr)
+    command = app_command(find_trustgame(args.trustgame), sessions, study=args.study, pilot=args.pilot,
+                          codes=args.codes)
     if not is_loopback(args.host):
         print(PUBLIC_WARNING.format(host=args.host), file=sys.stderr)
     server = make_server(command, host=args.host, port=args.port, public_url=args.public_url,

@@ -42,11 +42,13 @@ def is_loopback(host: str) -> bool:
 
 
 def app_command(trustgame: Path | str, sessions_dir: Path | str, *, study: Path | str | None = None,
-                pilot: bool = False) -> str:
+                pilot: bool = False, codes: Path | str | None = None) -> str:
     """The shell command textual-serve runs for each browser tab (absolute paths, shell-quoted)."""
     argv = [os.path.abspath(trustgame), "play", "--sessions-dir", os.path.abspath(sessions_dir)]
     if study is not None:
         argv += ["--study", os.path.abspath(study)]
+    if codes is not None:
+        argv += ["--codes", os.path.abspath(codes)]
     if pilot:
         argv.append("--pilot")
     return shlex.join(argv)

@@ -40,6 +40,31 @@ def validate_participant_id(participant_id: str) -> str:
     return participant_id
 
 
+def load_allowed_ids(path: Path | str) -> frozenset[str]:
+    """Participant IDs allowed to start or resume a session from an entry screen (``--codes FILE``).
+
+    One ID per line; blank lines and ``#`` comments are ignored. Issue unguessable IDs (e.g. ``P07-k3v9x2``)
+    so that nobody who reaches a served page can type their way into another participant's session.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise ValueError(f"codes file {path}: cannot read it ({exc.strerror or exc})") from None
+    ids = []
+    for n, line in enumerate(lines, 1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        try:
+            ids.append(validate_participant_id(text))
+        except ValueError as exc:
+            raise ValueError(f"codes file {path}, line {n}: {exc}") from None
+    if not ids:
+        raise ValueError(f"codes file {path}: no participant IDs in it")
+    return frozenset(ids)
+
+
 def validate_run_mode(run_mode: str) -> str:
     if run_mode not in RUN_MODES:
         raise ValueError(f"run mode {run_mode!r} is not allowed: use one of {', '.join(RUN_MODES)}")

@@ -48,8 +48,10 @@ class TrustGameApp(App[None]):
     ]
 
     def __init__(self, protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
-                 run_mode: str = "real", pilot: bool = False, locked: bool = False) -> None:
+                 run_mode: str = "real", pilot: bool = False, locked: bool = False,
+                 allowed_ids: frozenset[str] | None = None) -> None:
         super().__init__()
+        self.allowed_ids = allowed_ids  # entry screen: only these IDs may start or resume (None = any valid ID)
         self.protocol = protocol
         self.study = study if study is not None or protocol is None else protocol.study
         self.sessions_root = sessions_root
@@ -92,6 +94,11 @@ class TrustGameApp(App[None]):
 
         if self.study is None or self.sessions_root is None:
             raise RuntimeError("TrustGameApp needs study= and sessions_root= to start a session itself")
+        if self.allowed_ids is not None and participant_id not in self.allowed_ids:
+            if isinstance(self.screen, EntryScreen):
+                self.screen.show_error("That participant ID is not on this study's list. "
+                                       "Please check it with the researcher.")
+            return
         try:
             self.protocol = Protocol.start(self.study, self.sessions_root, participant_id, self.run_mode)
         except ValueError as exc:
@@ -313,7 +320,8 @@ class TrustGameApp(App[None]):
 
 def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
              participant_id: str | None = None, run_mode: str = "real", pilot: bool = False,
-             locked: bool = False, order: int | None = None) -> TrustGameApp:
+             locked: bool = False, order: int | None = None,
+             allowed_ids: frozenset[str] | None = None) -> TrustGameApp:
     """Build the App the way the CLI and the tests do.
 
     With ``participant_id`` (and no protocol) the session is started or resumed here, so a bad ID or a
@@ -330,4 +338,4 @@ def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_ro
             raise ValueError("make_app needs study= and sessions_root= with a participant_id")
         protocol = Protocol.start(study, sessions_root, participant_id, run_mode, order=order)
     return TrustGameApp(protocol, study=study, sessions_root=sessions_root, run_mode=run_mode,
-                        pilot=pilot, locked=locked)
+                        pilot=pilot, locked=locked, allowed_ids=allowed_ids)

@@ -10,7 +10,7 @@ import argparse
 import os
 from pathlib import Path
 
-HELP = "validate a study file (every problem with its key path) and summarise its design"
+HELP = "Validate a study file (every problem with its key path) and summarise its design."
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-HELP = "list recorded sessions: mode, participant, status, order, progress, created, folder"
+HELP = "List recorded sessions: mode, participant, status, order, progress, created, folder."
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

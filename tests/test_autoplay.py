@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
+import studies
 from trustgame.cli import main
 from trustgame.engine import sample_participants
-from trustgame.study.config import load_study
 from trustgame.study.protocol import Protocol
 from trustgame.study.simdriver import SimulatedDriver, play_through
 from trustgame.tui.autoplay import (AutoplayError, AutoplayTask, autoplay_id, parse_autoplay_id, play_participant,
@@ -36,11 +36,9 @@ QUESTION_COLS = ("mission", "strategy", "instrument", "item_id", "response")
 def small_study():
     """The default study (practice, both questionnaires: slider and Likert items) with 4 sites per
     mission, the first 4 items of each questionnaire and no waiting."""
-    study = load_study()
-    model = dataclasses.replace(study.model, n_sites=N_SITES, threats=2)
+    study = studies.tiny_study(N_SITES, threats=2)
     short = tuple(dataclasses.replace(q, items=q.items[:N_ITEMS]) for q in study.questionnaires)
-    return dataclasses.replace(study, model=model, questionnaires=short,
-                               timing=dataclasses.replace(study.timing, time_scale=0.0))
+    return dataclasses.replace(study, questionnaires=short)
 
 
 def person(index: int = 0):

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 from pathlib import Path
 
 from textual.widgets import Button, RadioSet
 
+import studies
 from trustgame.study import steps
 from trustgame.tui.app import make_app
 from trustgame.tui.screens import WithdrawDialog
@@ -19,15 +19,8 @@ N_SITES = 3
 
 
 def tiny_study():
-    """The default study with 3 sites per mission and no real waiting."""
-    from trustgame.study.config import load_study
-
-    study = load_study()
-    model = study.model
-    threats = getattr(model, "threats", None)
-    model = dataclasses.replace(model, n_sites=N_SITES,
-                                **({"threats": min(threats, 1)} if isinstance(threats, int) else {}))
-    return dataclasses.replace(study, model=model, timing=dataclasses.replace(study.timing, time_scale=0.0))
+    """The default study with 3 sites (1 threat) per mission and no real waiting."""
+    return studies.tiny_study(N_SITES, threats=1)
 
 
 async def play_step(pilot, app) -> None:

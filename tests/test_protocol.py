@@ -354,3 +354,17 @@ def test_site_steps_explain_the_recommendation_for_the_pilot_panel(tmp_path):
     assert reason.startswith("Use the robot" if site.recommendation else "Go without the robot")
     assert "the learned weight" in reason and f"ŵ {site.belief['wh_mean']:.2f}" in reason
     assert site.belief["last_rating"] == 0.5  # initial rating 50 of mission 1
+
+
+def test_a_questionnaire_is_one_write_all_items_or_none(tmp_path, monkeypatch):
+    import trustgame.study.recorder as recorder
+
+    writes = []
+    real = recorder.append_text
+    monkeypatch.setattr(recorder, "append_text", lambda path, text: (writes.append((path.name, text)), real(path, text)))
+    proto = Protocol.start(tiny_study(2), tmp_path, "Q1", "sim", order=0)
+    writes.clear()  # the CSV headers
+    play(proto)
+    q_writes = [text for name, text in writes if name == "questionnaires.csv"]
+    sizes = [len(i.items) for i in proto.study.questionnaires] * 3
+    assert [t.count("\n") for t in q_writes] == sizes  # one write per instrument, not per item

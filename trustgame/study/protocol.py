@@ -194,7 +194,8 @@ class Protocol:
             repair_torn_tail(session_dir / name)
         proto = cls(study, recorder, lock, clock=clock)
         proto._rows_on_disk = {n: count_rows(session_dir / n) for n in proto._rows_seen}
-        answers = [e for e in recorder.read_events() if e.get("kind") in set(_ANSWER_EVENTS.values()) and "key" in e]
+        kinds = set(_ANSWER_EVENTS.values())
+        answers = [e for e in recorder.read_events() if e.get("kind") in kinds and "key" in e]
         proto._replaying = True
         try:
             for event in answers:
@@ -304,14 +305,13 @@ class Protocol:
         self._shown_at = self._clock()
 
     def _write(self, file: str, rows: list[dict[str, Any]]) -> None:
-        """Append rows unless a resume replay finds them already on disk."""
-        for row in rows:
-            self._rows_seen[file] += 1
-            if self._replaying and self._rows_seen[file] <= self._rows_on_disk.get(file, 0):
-                continue
-            {"trials.csv": lambda r: self.recorder.append_trial(r),
-             "missions.csv": lambda r: self.recorder.append_mission(r),
-             "questionnaires.csv": lambda r: self.recorder.append_questionnaire([r])}[file](row)
+        """Append rows in one fsynced write, minus those a resume replay finds already on disk."""
+        first = self._rows_seen[file]
+        self._rows_seen[file] += len(rows)
+        if self._replaying:
+            rows = rows[max(self._rows_on_disk.get(file, 0) - first, 0):]
+        if rows:
+            self.recorder.append_rows(file, rows)
 
     # -- validation: pure; returns the value as it will be logged ---------------------------------------
     def _validate(self, key: Key, value: Any) -> Any:

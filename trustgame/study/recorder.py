@@ -240,6 +240,12 @@ class SessionRecorder:
         text = "".join(_csv_line([row[c] for c in columns]) for row in rows)
         append_text(self.path / file, text)
 
+    def append_rows(self, file: str, rows: list[dict[str, Any]]) -> None:
+        """Append rows to one of the session CSVs (``schema.CSV_FILES``) in a single fsynced write."""
+        if file not in schema.CSV_FILES:
+            raise ValueError(f"{file}: not a session CSV (one of {', '.join(schema.CSV_FILES)})")
+        self._append_rows(file, schema.CSV_FILES[file], list(rows))
+
     def append_trial(self, row: dict[str, Any]) -> None:
         """Append one trials.csv row (keys must equal ``schema.TRIAL_COLUMNS``), fsynced."""
         self._append_rows(TRIALS_FILE, schema.TRIAL_COLUMNS, [row])

@@ -180,7 +180,7 @@ def test_bad_input_is_refused_with_nothing_written(tmp_path):
         Protocol.start(study, tmp_path, "P01", "real", order=9)
     with pytest.raises(ValueError):
         Protocol.start(study, tmp_path, "P01", "demo")
-    assert not any((tmp_path / "real").glob("*/session.json")) if (tmp_path / "real").exists() else True
+    assert not list(tmp_path.glob("*/*/session.json"))  # no session folder was created
 
 
 def test_the_same_participant_cannot_run_twice_at_once_or_redo_a_real_session(tmp_path):

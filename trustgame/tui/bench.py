@@ -3,8 +3,8 @@
 ``tui_keypress_ms``: median time from the key press that answers a step (Y/N on a site, Enter on an
 outcome, a rating, the preference, a break) to the next step's screen being up and laid out.
 ``tui_session_s``: one full session (3 missions × 40 sites, questionnaires, time_scale 0) by keyboard
-and mouse; with ``quick`` the missions have 10 sites and the time is scaled by 40/10 (an upper bound:
-the fixed part — consent, questionnaires, breaks — is scaled too).
+and mouse; with ``quick`` two short sessions (5 and 10 sites per mission) are timed and extrapolated
+linearly to 40 sites, so the fixed part (consent, questionnaires, breaks) is counted once.
 """
 
 from __future__ import annotations
@@ -55,6 +55,10 @@ def tui_keypress_ms(quick: bool) -> float:
 
 @register("tui_session_s")
 def tui_session_s(quick: bool) -> float:
-    """Seconds for a full 3 × 40-site session played by keys and clicks (quick: 10 sites, scaled ×4)."""
-    n = QUICK_SITES if quick else SESSION_SITES
-    return play(n, "mixed").seconds * SESSION_SITES / n
+    """Seconds for a full 3 × 40-site session played by keys and clicks (quick: extrapolated from 5 and 10)."""
+    if not quick:
+        return play(SESSION_SITES, "mixed").seconds
+    short, long = QUICK_SITES // 2, QUICK_SITES
+    t_short, t_long = play(short, "mixed").seconds, play(long, "mixed").seconds
+    per_site = max(t_long - t_short, 0.0) / (long - short)
+    return t_long + per_site * (SESSION_SITES - long)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from trustgame.engine.behavior import q_no_robot
+from trustgame.engine.rewards import expected_rewards
 
 
 _TAU_CELLS = 4_000_000
@@ -44,7 +45,8 @@ def _immediate(w_r, w_hat, d, kappa, hl, tc):
     """(base, δ₀, δ₁) of the immediate expected reward base + τ·δ_r."""
     q0 = q_no_robot(w_hat, d, kappa, hl, tc)
     q1 = 1.0 - q0
-    c_h, c_t = w_r * hl * d, (1.0 - w_r) * tc
+    e0, e1 = expected_rewards(w_r, d, hl, tc)  # −c_h, −c_t
+    c_h, c_t = -e0, -e1
     return -c_h * q0 - c_t * q1, q1 * (c_t - c_h), q0 * (c_h - c_t)
 
 

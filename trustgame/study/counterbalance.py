@@ -80,12 +80,6 @@ def order_counts(sessions_root: Path, study_name: str, study_version: str, n_ord
     return counts
 
 
-def completed_order_counts(sessions_root: Path, study_name: str, study_version: str,
-                           n_orders: int) -> Counter[int]:
-    """How often each order index was used by completed real sessions of this study name and version."""
-    return order_counts(sessions_root, study_name, study_version, n_orders)
-
-
 def _updated(info: dict) -> "datetime":
     from datetime import datetime, timezone
 
@@ -104,7 +98,7 @@ def next_order_index(sessions_root: Path, study: "StudyConfig") -> int:
     different orders, while only completed sessions decide the balance (abandoned ones never do).
     """
     n = len(study.orders)
-    counts = completed_order_counts(sessions_root, study.name, study.version, n)
+    counts = order_counts(sessions_root, study.name, study.version, n)
     running = order_counts(sessions_root, study.name, study.version, n, status="in_progress",
                            max_age_hours=study.resume.max_age_hours)
     return min(range(n), key=lambda k: (counts[k], running[k], k))

@@ -182,16 +182,19 @@ def _resume(files: dict[str, bytes], root: Path) -> Path:
     if any(s.status == "completed" for s in iter_sessions(root)):
         return root  # the crash came after the session was complete: nothing to resume
     proto = Protocol.start(_study(), root, PID, "real", order=ORDER)  # resumes, or starts anew if nothing was kept
+    proto.terminal_resized(80, 24)
     play(proto)
     proto.close()
     return root
 
 
 def interrupt(proto: Protocol) -> None:
-    """What a participant's window and dialogs add to the log at some steps: interruptions."""
+    """What a participant's window and dialogs add to the log at some steps: resizes and interruptions."""
     step = proto.step
     if isinstance(step, steps.Site) and step.site == 2:
+        proto.terminal_resized(60, 20)
         proto.interruption_began("too_small")
+        proto.terminal_resized(80, 24)
         proto.interruption_ended("too_small")
     elif isinstance(step, steps.TrustRating) and step.site == 1 and not step.header.practice:
         proto.interruption_began("withdraw_dialog")
@@ -224,6 +227,7 @@ def test_a_crash_at_every_write_fsync_and_rename_resumes_to_the_uninterrupted_se
     with monkeypatch.context() as patched:
         points.install(patched)
         proto = Protocol.start(_study(), root, PID, "real", order=ORDER)
+        proto.terminal_resized(80, 24)  # the first size a screen reports goes into session.json
         while not proto.finished:
             interrupt(proto)
             proto.answer(answer(proto.step))
@@ -231,7 +235,7 @@ def test_a_crash_at_every_write_fsync_and_rename_resumes_to_the_uninterrupted_se
     reference = _outcome(root)
     assert len(reference["tables"]["trials.csv"]) == 9 and reference["session"]["status"] == "completed"
     logged = [json.loads(line)["kind"] for line in (_session_folder(root) / schema.EVENTS_FILE).read_text().splitlines()]
-    assert logged.count("interruption") == 6
+    assert logged.count("interruption") == 6 and logged.count("resize") == 6
     kinds = {label.split(" ")[0] + " " + label.split(" ")[1] for label, _ in points.snapshots}
     assert {"before write", "torn write", "before fsync", "before rename"} <= kinds
 

@@ -54,7 +54,7 @@ def test_create_writes_folder_files_and_headers(tmp_path):
     assert (info["session_id"], info["participant_id"], info["run_mode"], info["status"]) == (
         rec.session_id, "P01", "pilot", "in_progress")
     assert info["order_index"] == 2 and info["config"]["model"]["n_sites"] == 40
-    assert set(info["versions"]) == {"trustgame", "python", "numpy", "scipy", "textual"}
+    assert set(info["versions"]) == {"trustgame", "python", "numpy", "scipy", "textual", "numba"}
     assert info["created_utc"].endswith("Z") and info["updated_utc"] == info["created_utc"]
     assert json.loads((rec.path / "codebook.json").read_text()) == codebook()
 

@@ -94,6 +94,8 @@ async def test_the_44_86_s_case_resize_keys_and_dialog_are_recorded_and_the_cloc
     assert float(row["decision_rt_s"]) == pytest.approx(44.86, abs=SMALL)
     assert float(row["decision_interrupted_s"]) == pytest.approx(20.0, abs=2 * SMALL)
     assert float(row["rating_rt_s"]) == pytest.approx(6.0, abs=SMALL) and float(row["rating_interrupted_s"]) == 0.0
+    sizes = [(e["width"], e["height"]) for e in events(proto, "resize")]
+    assert sizes == [(60, 20), (80, 24)]
 
 
 async def test_the_response_time_ends_at_the_key_press_not_when_the_app_handles_it(tmp_path, monkeypatch):

@@ -35,7 +35,7 @@ from typing import Any
 
 from trustgame import __version__
 from trustgame.engine import generate_mission
-from trustgame.study import assignment, integrity, participants, schema, step_kinds, steps
+from trustgame.study import assignment, environment, integrity, participants, schema, step_kinds, steps
 from trustgame.study.config import StudyConfig
 from trustgame.study.interruptions import Interruptions, Opened
 from trustgame.study.reader import SessionInfo, read_event_log, read_table
@@ -63,6 +63,7 @@ class Protocol:
         self._resumed: tuple[steps.Step, bool] | None = None  # the resumed step and whether its clock ran
         self._state = SessionState(study, recorder, clock)
         self._shown_at = clock()
+        self._terminal_size: list[int] | None = None  # as this process last showed the session
         self._gaps = Interruptions(self._shown_at)
         self._clock_held = False  # an interruption stopped the mission clock, which was running
         self._broken = ""
@@ -101,7 +102,7 @@ class Protocol:
             if existing is not None:
                 return cls._resume(existing, lock, clock)
             missions = [generate_mission(study.model, study.seed, j).to_dict() for j in range(1, study.missions + 1)]
-            extra: dict[str, Any] = {"missions": missions}
+            extra: dict[str, Any] = {"missions": missions, "environment": environment.detect()}
             if simulated is not None:
                 extra["simulated_participant"] = dict(simulated)
             recorder = assignment.new_session(root, run_mode, participant_id, study, order, extra)
@@ -177,7 +178,8 @@ class Protocol:
             proto._log_shown(current)  # the step was built during replay, so it was not logged yet
         proto._shown_at = clock()
         proto.recorder.append_event("resume", at_step=proto._at_step(), replayed=len(proto._answers),
-                                    **({"repaired_rows": repaired} if repaired else {}))
+                                    **({"repaired_rows": repaired} if repaired else {}),
+                                    environment=environment.detect())
         lagging = {k: v for k, v in proto._state.session_updates.items() if recorder.info.get(k) != v}
         if proto.finished:  # the log holds every answer: finish what a kill interrupted (issue 10.2)
             proto._complete(next((e for e in events if e.get("kind") == "end"), None), **lagging)
@@ -237,6 +239,22 @@ class Protocol:
         at = self._at(age_s, self._shown_at)
         self._apply(value, at - self._shown_at, None, at=at)
         return self._step
+
+    def terminal_resized(self, width: int, height: int) -> None:
+        """The session is shown on a terminal of ``width`` × ``height`` characters (the driver says so
+        when it starts and at every change): the first size it is ever shown at goes into
+        ``session.json`` (``environment.terminal_size``), every later one — a resize, or a resumed
+        process's terminal — is a ``resize`` event. ``StorageError`` if it could not be recorded."""
+        size = [int(width), int(height)]
+        if size == self._terminal_size or self.finished or self._broken:
+            return
+        first, self._terminal_size = self._terminal_size is None, size
+        env = self.recorder.info.get("environment")
+        with self._recording():
+            if first and isinstance(env, dict) and env.get("terminal_size") is None:
+                self.recorder.update_session(environment={**env, "terminal_size": size})
+            else:
+                self.recorder.append_event("resize", width=size[0], height=size[1])
 
     # -- interruptions ----------------------------------------------------------------------------
     def interruption_began(self, cause: str, *, age_s: float = 0.0) -> None:

@@ -13,15 +13,14 @@ import csv
 import io
 import json
 import logging
-import platform
 import secrets
 import shutil
 import time
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from trustgame.study import schema
+from trustgame.study.environment import software_versions
 from trustgame.study.participants import validate_participant_id, validate_run_mode
 from trustgame.study.reader import read_event_log, read_events, read_session
 from trustgame.study.schema import (
@@ -50,19 +49,6 @@ _MANAGED_KEYS = ("schema_version", "session_id", "participant_id", "run_mode", "
 _EVENT_RESERVED = ("kind", "seq", "utc", "mono")
 
 log = logging.getLogger(__name__)
-
-
-def software_versions() -> dict[str, str]:
-    """Versions recorded in session.json (read from package metadata: importing textual is not needed)."""
-    from trustgame import __version__
-
-    out = {"trustgame": __version__, "python": platform.python_version()}
-    for dist in ("numpy", "scipy", "textual"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[dist] = "not installed"
-    return out
 
 
 def _cell(value: Any) -> Any:

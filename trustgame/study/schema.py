@@ -18,7 +18,7 @@ from typing import Any
 from trustgame.engine.config import STRATEGIES
 from trustgame.study.timestamps import parse_utc
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 """Bumped whenever a column is added, removed or changes meaning (:data:`SCHEMA_CHANGES` says what each did)."""
 
 SCHEMA_CHANGES: dict[int, str] = {
@@ -26,10 +26,12 @@ SCHEMA_CHANGES: dict[int, str] = {
     2: "questionnaires.csv: check_passed (attention checks).",
     3: ("trials.csv: decision_interrupted_s and rating_interrupted_s; response times end at the input event's own "
         "time stamp; events: interruption, and interrupted_s in every answer."),
+    4: ("session.json: environment (transport, terminal, platform, checkout) and numba in versions; events: resize, "
+        "and the resume event's environment."),
 }
 """The changelog of the data contract: what each schema version added or changed."""
 
-READABLE_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3)
+READABLE_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3, 4)
 """Versions this version reads, verifies and resumes: a session keeps the columns of the version that
 created it (:func:`csv_columns`)."""
 
@@ -304,7 +306,9 @@ SESSION_KEYS: dict[str, str] = {
     "status": "in_progress | completed | aborted | withdrawn",
     "created_utc": "When the session folder was created (ISO 8601 UTC)",
     "updated_utc": "When session.json was last rewritten (ISO 8601 UTC)",
-    "versions": "Versions of trustgame, python, numpy, scipy and textual that recorded the session",
+    "versions": "Versions of trustgame, python, numpy, scipy, textual and numba that recorded the session",
+    "environment": ("Where the session was recorded, when it started (see environment_fields); a resumed "
+                    "process's own is in its resume event"),
     "config": "The resolved study configuration (StudyConfig.to_dict(); config['model'] = ModelConfig fields)",
     "study_name": "Study name ([study] name)",
     "study_version": "Study version ([study] version); counterbalancing counts only sessions of the same name and version",
@@ -345,7 +349,10 @@ EVENT_TYPES: dict[str, str] = {
     "withdraw": "The participant withdrew; the session ends early",
     "end": "The session ended",
     "resume": ("The session was resumed from its event log after an interruption (repaired_rows: per CSV, the "
-               "rows the log implies that a crash had kept from being written, appended then)"),
+               "rows the log implies that a crash had kept from being written, appended then; environment: the "
+               "resuming process's, as session.json's environment)"),
+    "resize": ("The terminal showing the session changed size (width, height in characters), or a resumed "
+               "process showed it at this size; the first size is session.json's environment.terminal_size"),
     "belief": "The agent's internal state after an update after each site (wh_mean, theta, trust_estimate)",
     "start": "A new session started (order_index, strategy_order)",
     "suspend": "The process stopped mid-session (signal, closed window or connection); resumable",
@@ -358,6 +365,23 @@ EVENT_TYPES: dict[str, str] = {
 }
 """Documented kinds of ``events.jsonl`` lines. Every line also has ``seq`` (0, 1, 2 … per session),
 ``utc`` (ISO 8601 wall clock) and ``mono`` (monotonic clock seconds of the recording process)."""
+
+ENVIRONMENT_FIELDS: dict[str, str] = {
+    "transport": ("local | ssh | browser: how the participant reached the game (browser: textual-serve's web "
+                  "driver; ssh: the SSH_CONNECTION / SSH_TTY variables sshd sets). Over ssh and in the browser every "
+                  "response time includes the network's latency (a key travels to the game before it is timed)"),
+    "term": "The TERM variable: the terminal type the game drew for (null when unset)",
+    "colorterm": "The COLORTERM variable (truecolor / 24bit when set; SSH does not forward it; null when unset)",
+    "multiplexer": "tmux or screen when the game ran inside one (TMUX / STY set), else null",
+    "terminal_size": ("[width, height] in characters when the session was first shown (null: never shown, e.g. "
+                      "simulated); every later size is a resize event"),
+    "platform": "The operating system (Python's platform.platform())",
+    "python": "Python implementation and version",
+    "git_commit": "The commit of the git checkout trustgame ran from (null for an installed copy)",
+    "git_modified": ("Whether that checkout's tracked files differed from the commit (null: not a checkout, or git "
+                     "is not installed to ask)"),
+}
+"""The fields of ``session.json``'s ``environment`` (``trustgame.study.environment``)."""
 
 INTERRUPTION_CAUSES: dict[str, str] = {
     "too_small": "The window was smaller than 80×24: the \"please enlarge\" notice covered the step",
@@ -385,9 +409,9 @@ def response_time_convention() -> str:
             f"on the game process's monotonic clock (time.monotonic, resolution {resolution:g} s). Interruptions "
             "are included, never subtracted: *_interrupted_s and the answer events' interrupted_s say how many "
             "of those seconds something covered the step (overlapping interruptions once); questionnaire items "
-            "have no such column, their step's interruption events say it. Over SSH or in a browser each input "
-            "crosses the network before it is stamped, and the screen after it is drawn; after a resume, a step's "
-            "time starts when it is shown again")
+            "have no such column, their step's interruption events say it. Over SSH or in a browser "
+            "(session.json environment.transport) each input crosses the network before it is stamped, and the "
+            "screen after it is drawn; after a resume, a step's time starts when it is shown again")
 
 
 def codebook() -> dict[str, Any]:
@@ -416,7 +440,8 @@ def codebook() -> dict[str, Any]:
             MISSIONS_FILE: {"description": "One row per completed mission", "columns": table(_MISSION)},
             QUESTIONNAIRES_FILE: {"description": "One row per questionnaire item answered (long format)",
                                    "columns": table(_QUESTIONNAIRE)},
-            SESSION_FILE: {"description": "Session metadata, rewritten atomically", "keys": dict(SESSION_KEYS)},
+            SESSION_FILE: {"description": "Session metadata, rewritten atomically", "keys": dict(SESSION_KEYS),
+                           "environment_fields": dict(ENVIRONMENT_FIELDS)},
             EVENTS_FILE: {"description": "Append-only log of every step and answer (drives resume and replay)",
                              "fields": dict(EVENT_FIELDS), "event_types": dict(EVENT_TYPES),
                              "interruption_causes": dict(INTERRUPTION_CAUSES)},

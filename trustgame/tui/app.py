@@ -440,11 +440,17 @@ class TrustGameApp(App[None]):
         self.check_terminal_size()
 
     def check_terminal_size(self) -> None:
-        """Cover the UI with :class:`TooSmallScreen` below 80×24 and remove it once large enough (an
-        interruption meanwhile)."""
+        """Record the terminal's size, cover the UI with :class:`TooSmallScreen` below 80×24 and remove it
+        once large enough (an interruption meanwhile)."""
         self.apply_panel_layout()
         if self.recording_failure:
             return  # "please call the researcher" stays on top, whatever the size
+        if self.protocol is not None:
+            try:
+                self.protocol.terminal_resized(*self.size)
+            except StorageError as exc:
+                self.recording_failed(exc)
+                return
         small = too_small(*self.size)
         showing = any(isinstance(s, TooSmallScreen) for s in self.screen_stack)
         if small and not showing:

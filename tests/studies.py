@@ -31,3 +31,24 @@ def tiny_study_file(folder: Path, n_sites: int = 3, threats: int = 1) -> Path:
     path = Path(folder) / "tiny.toml"
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def study_file_with(folder: Path, settings: dict[str, str], n_sites: int = 3, threats: int = 1) -> Path:
+    """:func:`tiny_study_file` with ``{"table.key": "TOML value"}`` set: the key's line replaced if the
+    table has one, else added under the table's header (or a new table at the end)."""
+    path = tiny_study_file(folder, n_sites, threats)
+    lines = path.read_text(encoding="utf-8").splitlines()
+    for dotted, value in settings.items():
+        table, key = dotted.rsplit(".", 1)
+        start = next((i for i, line in enumerate(lines) if line.split("#")[0].strip() == f"[{table}]"), None)
+        if start is None:
+            lines += ["", f"[{table}]", f"{key} = {value}"]
+            continue
+        end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("[")), len(lines))
+        at = next((i for i in range(start + 1, end) if re.match(rf"{key}\s*=", lines[i])), None)
+        if at is None:
+            lines.insert(start + 1, f"{key} = {value}")
+        else:
+            lines[at] = f"{key} = {value}"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path

@@ -150,7 +150,8 @@ class StepScreen(Screen):
         for button in self.query(Button):
             clear_button_press(button)  # a press effect still showing would make Button ignore clicks
         self.load_body()
-        if self.is_current and self.focused is None:
+        auto_focus = self.app.AUTO_FOCUS if self.AUTO_FOCUS is None else self.AUTO_FOCUS
+        if self.is_current and self.focused is None and auto_focus:
             self.focus_next()  # loaded while already shown: no screen resume will auto-focus it
         self._show_practice_tag()
         self.refresh_bindings()

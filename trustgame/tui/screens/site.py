@@ -1,8 +1,15 @@
-"""The site screen: the drone's threat reading, the agent's recommendation and the Y/N choice."""
+"""The site screen: the drone's threat reading, the agent's recommendation and the Y/N choice.
+
+Nothing on it leans towards an answer: by default (``[ui] choice_style = "neutral"``) Yes and No look
+alike and neither has focus, so Enter chooses nothing; the participant presses Y or N (the UI text's
+keys) or clicks. ``"coloured"`` (Yes green, No red) is there for a study that wants it, and
+session.json records which one a session showed.
+"""
 
 from __future__ import annotations
 
 import time
+from typing import ClassVar
 
 from textual import on
 from textual.app import ComposeResult
@@ -10,6 +17,7 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.timer import Timer
 from textual.widgets import Button, Label
+from textual.widgets.button import ButtonVariant
 
 from trustgame.study.steps import Site
 from trustgame.tui.formatting import bar, clock, gauge_labels, recommendation_sentence, site_counter
@@ -26,6 +34,11 @@ class SiteScreen(StepScreen):
 
     step: Site
     REUSABLE = True
+    AUTO_FOCUS = ""  # no pre-selected answer: Enter does nothing until the participant chooses
+
+    VARIANTS: ClassVar[dict[str, tuple[ButtonVariant, ButtonVariant]]] = {
+        "neutral": ("default", "default"), "coloured": ("success", "error")}
+    """[ui] choice_style → the Yes and No buttons' variants."""
 
     def key_bindings(self) -> list[Binding]:
         yes, no = self.t.key("yes"), self.t.key("no")
@@ -50,10 +63,11 @@ class SiteScreen(StepScreen):
             yield Label(self.search_times_text(), id="search-times")
             yield Label(recommendation_sentence(self.t, s.recommendation), id="recommendation",
                         classes=self.advice_class())
+            yes, no = self.VARIANTS[self.mode.ui.choice_style]
             with Horizontal(classes="buttons", id="choice-row"):
                 yield Label(self.t("site.question"), classes="question")
-                yield Button(self.t("site.yes", key=self.t.key("yes").upper()), id="yes", variant="success")
-                yield Button(self.t("site.no", key=self.t.key("no").upper()), id="no", variant="error")
+                yield Button(self.t("site.yes", key=self.t.key("yes").upper()), id="yes", variant=yes)
+                yield Button(self.t("site.no", key=self.t.key("no").upper()), id="no", variant=no)
 
     def advice_class(self) -> str:
         return {1: "use", 0: "no-use", None: "no-advice"}[self.step.recommendation]

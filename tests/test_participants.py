@@ -21,17 +21,17 @@ from trustgame.study.participants import (
     validate_participant_id,
 )
 
-REFUSED = ["../x", "", "X" * 33, "P 01", " P01", "Pä01", "P01\n", "a/b", "..", "Ｐ01", "P.1"]
+REFUSED = ["../x", "", "X" * 33, "P 01", " P01", "Pä01", "P01\n", "a/b", "..", "Ｐ01", "P.1", "-P01", "--help", "-"]
 
 
-@pytest.mark.parametrize("pid", ["P01", "a", "lab-3_007", "X" * 32])
+@pytest.mark.parametrize("pid", ["P01", "a", "lab-3_007", "X" * 32, "_x", "P-", "7-"])
 def test_allowed_ids(pid):
     assert validate_participant_id(pid) == pid
 
 
 @pytest.mark.parametrize("bad", REFUSED)
 def test_refused_ids_say_what_is_allowed(bad):
-    with pytest.raises(ValueError, match=r"use 1 to 32 characters, each a letter A–Z or a–z, a digit, '_' or '-' \(no spaces\)"):
+    with pytest.raises(ValueError, match=r"use 1 to 32 characters, each a letter A–Z or a–z, a digit, '_' or '-' \(no spaces\), not starting with '-'"):
         validate_participant_id(bad)
 
 
@@ -50,9 +50,10 @@ def test_the_entry_screen_wording_follows_the_same_rule(pid):
 def test_entry_screen_wording_names_the_problem():
     assert participant_id_problem("") == "Please enter your participant ID."
     assert participant_id_problem("x" * 33) == ("That ID is 33 characters long. Use 1 to 32 characters, each a "
-                                                "letter A–Z or a–z, a digit, '_' or '-' (no spaces).")
+                                                "letter A–Z or a–z, a digit, '_' or '-' (no spaces), not starting with '-'.")
     assert participant_id_problem("P 01") == ("That ID contains characters that are not allowed. Use 1 to 32 "
-                                              "characters, each a letter A–Z or a–z, a digit, '_' or '-' (no spaces).")
+                                              "characters, each a letter A–Z or a–z, a digit, '_' or '-' (no spaces), not starting with '-'.")
+    assert participant_id_problem("-P01").startswith("An ID cannot start with '-'. Use 1 to 32")
 
 
 def test_second_acquire_refused_and_released_on_exit(tmp_path):

@@ -44,9 +44,12 @@ def test_line_locks_the_key_to_the_participants_locked_game(pub: Path, tmp_path:
     _, command, key = split_line(line)
     assert key == ["ssh-ed25519", PUB.split()[1], "trustgame-P01"]
     argv = shlex.split(command)
-    assert argv[:4] == ["exec", "env", "LANG=C.UTF-8", "LC_ALL=C.UTF-8"]
-    assert argv[4] == str(TRUSTGAME) and Path(argv[4]).is_absolute()
-    assert argv[5:] == ["play", "--participant", "P01", "--locked", "--sessions-dir", str(tmp_path / "s")]
+    # env -i: nothing the client sent (SendEnv/AcceptEnv PYTHONPATH …) reaches the game; $HOME and $TERM are
+    # expanded by the account's shell
+    assert argv[:8] == ["exec", "env", "-i", "HOME=$HOME", "TERM=$TERM", f"PATH={ssh.SAFE_PATH}", "LANG=C.UTF-8",
+                        "LC_ALL=C.UTF-8"]
+    assert argv[8] == str(TRUSTGAME) and Path(argv[8]).is_absolute()
+    assert argv[9:] == ["play", "--participant", "P01", "--locked", "--sessions-dir", str(tmp_path / "s")]
 
 
 def test_paths_with_spaces_and_quotes_survive_both_quoting_layers(pub: Path, tmp_path: Path) -> None:
@@ -58,12 +61,14 @@ def test_paths_with_spaces_and_quotes_survive_both_quoting_layers(pub: Path, tmp
                                     sessions_dir=odd / "sess ions", tmux=True, truecolor=True)
     _, command, _ = split_line(line)
     argv = shlex.split(command)
-    assert argv[:5] == ["exec", "env", "LANG=C.UTF-8", "LC_ALL=C.UTF-8", "tmux"]
+    assert argv[:9] == ["exec", "env", "-i", "HOME=$HOME", "TERM=$TERM", f"PATH={ssh.SAFE_PATH}", "LANG=C.UTF-8",
+                        "LC_ALL=C.UTF-8", "tmux"]
     assert argv[argv.index("-s") + 1] == "trustgame-P-2_x"
     inner = shlex.split(argv[argv.index("-s") + 2])
     assert inner[inner.index("--study") + 1] == str(study)
     assert inner[inner.index("--sessions-dir") + 1] == str(odd / "sess ions")
     assert "COLORTERM=truecolor" in inner and "--locked" in inner
+    assert inner[:3] == ["env", "-i", "HOME=$HOME"]  # inside tmux too: the tmux server's environment is the client's
     # tmux's own keys would be a way out (C-b c = a shell): all bindings go
     assert argv[argv.index("unbind-key"):argv.index("unbind-key") + 4] == ["unbind-key", "-a", "-T", "prefix"]
     assert argv[argv.index("prefix") + 1] == "None"
@@ -123,3 +128,14 @@ def test_order_can_be_pre_assigned_and_is_checked_against_the_study(pub: Path, t
     assert argv[-2:] == ["--order", "4"]
     assert main(["ssh-config", "--participant", "P01", "--key", str(pub), "--order", "6"]) == 2
     assert "order" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("pid", ["-P01", "--help", "-"])
+def test_an_id_starting_with_a_dash_is_refused(pub: Path, pid: str, capsys) -> None:
+    """Issue 10.13: ``-P01`` was accepted and became an option of the forced command (``--participant -P01``)
+    and of tmux (``-s trustgame--help`` is fine, but the game's own argv is not)."""
+    assert main(["ssh-config", f"--participant={pid}", "--key", str(pub)]) == 2
+    err = capsys.readouterr().err
+    assert "not starting with '-'" in err and "Traceback" not in err
+    with pytest.raises(ValueError, match="not starting with '-'"):
+        ssh.play_command(pid, TRUSTGAME)

@@ -60,7 +60,9 @@ class Sshd:
             f"PidFile {root / 'sshd.pid'}", f"AuthorizedKeysFile {self.authorized_keys}", "StrictModes no",
             "UsePAM no", "PubkeyAuthentication yes", "PasswordAuthentication no", "KbdInteractiveAuthentication no",
             "PermitRootLogin prohibit-password", "PermitTTY yes", "AllowTcpForwarding no", "X11Forwarding no",
-            "LogLevel VERBOSE", "",
+            "LogLevel VERBOSE",
+            # a lax server: clients may set these, so the forced command must not pass them on to the game
+            "AcceptEnv PYTHONPATH PYTHONSTARTUP PYTHONWARNINGS TEXTUAL_DRIVER", "",
         ]))
         if os.geteuid() == 0:
             Path("/run/sshd").mkdir(mode=0o755, exist_ok=True)  # privilege separation dir sshd insists on
@@ -93,8 +95,11 @@ class Sshd:
 class PtyClient(PtyTerminal):
     """``ssh -tt`` on a pseudo-terminal of ``cols``×``rows``: :meth:`expect` screen text, :meth:`press` keys."""
 
-    def __init__(self, server: Sshd, key: Path, *remote_command: str, cols: int = 100, rows: int = 30):
-        super().__init__(["ssh", "-tt", *ssh_options(server, key), *remote_command], cols=cols, rows=rows)
+    def __init__(self, server: Sshd, key: Path, *remote_command: str, cols: int = 100, rows: int = 30,
+                 send_env: dict[str, str] | None = None):
+        sends = [f"-oSendEnv={name}" for name in send_env or {}]
+        super().__init__(["ssh", "-tt", *sends, *ssh_options(server, key), *remote_command], cols=cols, rows=rows,
+                         env=send_env)
 
 
 def ssh_options(server: Sshd, key: Path) -> list[str]:
@@ -241,6 +246,24 @@ def test_other_command_starts_the_game_instead(participant, tmp_path) -> None:
     assert (marker / "data.txt").read_text() == "keep me"
     assert not (tmp_path / "pwned").exists()
     assert wait_for(lambda: list(sessions.glob("real/*/session.json")), 10, "the session folder")
+
+
+def test_environment_sent_by_the_client_does_not_reach_the_game(participant, sshd, tmp_path) -> None:
+    """Issue 10.13: with ``AcceptEnv PYTHONPATH`` on the server, ``ssh -o SendEnv=PYTHONPATH`` made the game's
+    Python import the client's ``sitecustomize`` — their code, running as the study account."""
+    _, sessions = participant
+    evil = tmp_path / "evil"
+    evil.mkdir()
+    ran = tmp_path / "client code ran"
+    (evil / "sitecustomize.py").write_text(f"open({str(ran)!r}, 'w').write('pwned')\n")
+    key = tmp_path / "id_p07"
+    c = PtyClient(sshd, key, send_env={"PYTHONPATH": str(evil), "PYTHONWARNINGS": "error",
+                                       "TEXTUAL_DRIVER": "textual.drivers.web_driver:WebDriver"})
+    try:
+        c.expect("Consent to take part")  # the game, drawn on the terminal (not the web driver's protocol)
+        assert not ran.exists()
+    finally:
+        c.close()
 
 
 def test_dropped_connection_leaves_a_resumable_session(participant) -> None:

@@ -40,6 +40,16 @@ LOCALE_ENV = {"LANG": "C.UTF-8", "LC_ALL": "C.UTF-8"}
 """Forced-command sessions get a sparse environment; without a UTF-8 locale tmux (and some terminals)
 draw the UI with ASCII fallbacks. C.UTF-8 exists on every glibc/musl system without locale-gen."""
 
+SAFE_PATH = "/usr/local/bin:/usr/bin:/bin"
+"""The only ``PATH`` the game (and tmux) sees."""
+
+CLEAN_ENV = 'env -i HOME="$HOME" TERM="$TERM" PATH=' + SAFE_PATH
+"""The start of every forced command: ``env -i`` drops whatever the client sent (with ``AcceptEnv`` in
+sshd_config a client can set ``PYTHONPATH``, ``PYTHONSTARTUP``, ``TEXTUAL_DRIVER`` …, and Python would run
+the client's code), keeping only ``HOME`` (sshd sets it from the account) and ``TERM`` (the terminal type
+from the pty request, which the game and tmux need to draw). The two are expanded by the account's shell
+inside double quotes, so their values are never re-parsed as shell words."""
+
 TMUX_SOCKET = "trustgame"
 """Private tmux server name (``tmux -L``), so participants' sessions never mix with a researcher's own."""
 
@@ -138,14 +148,14 @@ def play_command(participant_id: str, trustgame: Path | str, *, study: Path | st
     env = dict(LOCALE_ENV)
     if truecolor:
         env["COLORTERM"] = "truecolor"  # SSH does not forward COLORTERM: Textual would assume 256 colours
-    argv = ["env", *(f"{k}={v}" for k, v in env.items()),
+    argv = [*(f"{k}={v}" for k, v in env.items()),
             _absolute(trustgame, "--trustgame"), "play", "--participant", participant_id, "--locked",
             "--sessions-dir", _absolute(sessions_dir, "--sessions-dir")]
     if study is not None:
         argv += ["--study", _absolute(study, "--study", must_be_file=True)]
     if order is not None:
         argv += ["--order", str(order)]  # pre-assigned: participants who play at the same time stay balanced
-    return shlex.join(argv)
+    return f"{CLEAN_ENV} {shlex.join(argv)}"
 
 
 TMUX_LOCKDOWN: tuple[tuple[str, ...], ...] = (
@@ -164,11 +174,11 @@ def tmux_command(participant_id: str, command: str) -> str:
     ``-f /dev/null`` ignores the account's ~/.tmux.conf; then every key binding is removed.
     """
     validate_participant_id(participant_id)
-    argv = ["env", *(f"{k}={v}" for k, v in LOCALE_ENV.items()), "tmux", "-u", "-L", TMUX_SOCKET, "-f", "/dev/null",
+    argv = [*(f"{k}={v}" for k, v in LOCALE_ENV.items()), "tmux", "-u", "-L", TMUX_SOCKET, "-f", "/dev/null",
             "new-session", "-A", "-s", f"trustgame-{participant_id}", command]
     for cmd in TMUX_LOCKDOWN:
         argv += [";", *cmd]
-    return shlex.join(argv)
+    return f"{CLEAN_ENV} {shlex.join(argv)}"
 
 
 def forced_command(participant_id: str, trustgame: Path | str, *, study: Path | str | None = None,

@@ -31,8 +31,11 @@ from trustgame.study.ui_text import UIText, default_ui_text
 log = logging.getLogger(__name__)
 
 PARTICIPANT_ID_MAX = 32
-PARTICIPANT_ID_RE = re.compile(rf"[A-Za-z0-9_-]{{1,{PARTICIPANT_ID_MAX}}}")
-ID_RULE = f"1 to {PARTICIPANT_ID_MAX} characters, each a letter A–Z or a–z, a digit, '_' or '-' (no spaces)"
+PARTICIPANT_ID_RE = re.compile(rf"[A-Za-z0-9_][A-Za-z0-9_-]{{0,{PARTICIPANT_ID_MAX - 1}}}")
+"""Not starting with ``-``: an ID is passed as a command-line argument (``--participant ID``, ``ssh-config``'s
+forced command, tmux's session name), where a leading ``-`` would be read as an option."""
+ID_RULE = (f"1 to {PARTICIPANT_ID_MAX} characters, each a letter A–Z or a–z, a digit, '_' or '-' (no spaces), "
+           "not starting with '-'")
 """The rule in words, for the CLI's refusals and the entry screen alike."""
 LOCK_DIR = ".locks"
 _UNREADABLE_GRACE_S = 10.0  # a lock file being written right now may briefly be empty
@@ -59,6 +62,8 @@ def participant_id_problem(text: str, wording: UIText | None = None) -> str | No
         return t("entry.empty")
     if len(text) > PARTICIPANT_ID_MAX:
         return t("entry.too_long", length=len(text), rule=rule)
+    if text.startswith("-"):
+        return t("entry.leading_dash", rule=rule)
     if PARTICIPANT_ID_RE.fullmatch(text) is None:
         return t("entry.bad_characters", rule=rule)
     return None

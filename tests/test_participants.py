@@ -124,6 +124,43 @@ def test_codes_file_lists_allowed_participant_ids(tmp_path):
         load_allowed_ids(tmp_path / "missing.txt")
 
 
+def test_a_codes_file_with_a_byte_order_mark_is_read(tmp_path):
+    """Issue 10.13: Notepad's UTF-8 files start with a BOM, which made the first ID ``'\\ufeffP01'`` "not allowed"."""
+    from trustgame.study.participants import load_allowed_ids
+
+    f = tmp_path / "codes.txt"
+    f.write_bytes("\ufeffP01\r\nP02\r\n".encode())
+    assert load_allowed_ids(f) == {"P01", "P02"}
+    f.write_bytes(b"P01\nP\xe402\n")  # Latin-1, not UTF-8
+    with pytest.raises(ValueError, match=r"line 2: not UTF-8 text"):
+        load_allowed_ids(f)
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "folder", "huge"])
+def test_a_codes_file_that_is_no_text_file_is_refused_with_a_message(tmp_path, kind, capsys):
+    """Issue 10.13: ``--codes /dev/zero`` read for ever (a MemoryError traceback); a FIFO would block."""
+    from trustgame.cli import main
+    from trustgame.study.participants import CODES_FILE_MAX_BYTES, load_allowed_ids
+
+    path = tmp_path / kind
+    if kind == "device":
+        path = Path("/dev/zero")
+    elif kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "folder":
+        path.mkdir()
+    else:
+        with path.open("wb") as fh:
+            fh.truncate(CODES_FILE_MAX_BYTES + 1)  # sparse: no disk used
+    with pytest.raises(ValueError, match="not a regular file" if kind != "huge" else "larger than 4 MB"):
+        load_allowed_ids(path)
+    for argv in (["serve", "--codes", str(path)], ["play", "--codes", str(path), "--participant", "P01"]):
+        assert main([*argv, "--sessions-dir", str(tmp_path / "s")]) == 2
+        err = capsys.readouterr().err
+        assert f"codes file {path}" in err and "Traceback" not in err
+    assert not (tmp_path / "s" / "real").exists()
+
+
 def _sleeper():
     """A live process that is not ours (a stand-in for whatever program reused a lock's PID)."""
     return subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])

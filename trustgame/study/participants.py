@@ -16,6 +16,7 @@ import logging
 import os
 import re
 import socket
+import stat
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -69,17 +70,39 @@ def participant_id_problem(text: str, wording: UIText | None = None) -> str | No
     return None
 
 
+CODES_FILE_MAX_BYTES = 4_000_000
+"""The largest codes file read: 100 000 IDs of 32 characters and a comment each fit; a device such as
+``/dev/zero`` or a mistaken data file does not."""
+
+
 def load_allowed_ids(path: Path | str) -> frozenset[str]:
     """Participant IDs allowed to start or resume a session from an entry screen (``--codes FILE``).
 
-    One ID per line; blank lines and ``#`` comments are ignored. Issue unguessable IDs (e.g. ``P07-k3v9x2``)
-    so that nobody who reaches a served page can type their way into another participant's session.
+    One ID per line, UTF-8 (a byte-order mark, as Windows editors write, is allowed); blank lines and ``#``
+    comments are ignored. Issue unguessable IDs (e.g. ``P07-k3v9x2``) so that nobody who reaches a served
+    page can type their way into another participant's session. ``ValueError`` naming the file (and line)
+    for anything else: a device, FIFO or folder, a file over :data:`CODES_FILE_MAX_BYTES`, text that is not
+    UTF-8, an ID that is not allowed.
     """
     path = Path(path)
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # NONBLOCK: opening a FIFO does not wait for a writer
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise ValueError(f"codes file {path}: not a regular file (a device, pipe or folder); give a "
+                             "text file with one participant ID per line")
+        with os.fdopen(fd, "rb") as fh:
+            raw = fh.read(CODES_FILE_MAX_BYTES + 1)
     except OSError as exc:
         raise ValueError(f"codes file {path}: cannot read it ({exc.strerror or exc})") from None
+    if len(raw) > CODES_FILE_MAX_BYTES:
+        raise ValueError(f"codes file {path}: larger than {CODES_FILE_MAX_BYTES // 1_000_000} MB, the most "
+                         "trustgame reads of a codes file; is it the right file?")
+    try:
+        lines = raw.decode("utf-8-sig").splitlines()
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise ValueError(f"codes file {path}, line {line}: not UTF-8 text; save it as UTF-8 (plain text)") from None
     ids = []
     for n, line in enumerate(lines, 1):
         text = line.split("#", 1)[0].strip()

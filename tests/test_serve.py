@@ -224,3 +224,140 @@ def test_serve_refuses_a_broken_codes_file(tmp_path: Path, capsys) -> None:
     (tmp_path / "codes.txt").write_text("not an id!\n", encoding="utf-8")
     assert main(["serve", "--codes", str(tmp_path / "codes.txt"), "--sessions-dir", str(tmp_path / "s")]) == 2
     assert "codes file" in capsys.readouterr().err
+
+
+# -- hardening (issue 12.3, 10.13) -------------------------------------------------------------------------
+def page_assets(page: str) -> list[str]:
+    """Every URL the page makes the browser load: src/href attributes and CSS url(...)."""
+    from html.parser import HTMLParser
+
+    found: list[str] = []
+
+    class Collect(HTMLParser):
+        def handle_starttag(self, tag, attrs):
+            found.extend(v for k, v in attrs if k in ("src", "href") and v)
+
+    Collect().feed(page)
+    found += re.findall(r"url\(\s*[\"']?([^\"')]+)", page)
+    return found
+
+
+def study_titled(folder: Path, title: str) -> Path:
+    ui = folder / "my_ui.toml"
+    ui.write_text(f'[window]\ntitle = "{title}"\n', encoding="utf-8")
+    study = tiny_study(folder)
+    study.write_text(study.read_text(encoding="utf-8").replace('# ui = "my_ui.toml"', f'ui = "{ui}"'),
+                     encoding="utf-8")
+    return study
+
+
+async def run_server(server):
+    """The aiohttp app of a textual-serve ``Server`` on its port, in this event loop; returns the runner."""
+    from aiohttp import web
+
+    runner = web.AppRunner(await server._make_app())
+    await runner.setup()
+    await web.TCPSite(runner, server.host, server.port).start()
+    return runner
+
+
+async def test_the_page_loads_every_asset_from_this_server_and_has_the_studys_title(tmp_path: Path) -> None:
+    """Issue 12.3: textual-serve's page loaded Roboto Mono from a third-party font host (a request from every
+    participant's browser) and had no <title>."""
+    from trustgame.remote.serve import make_server
+    from trustgame.study.config import load_study
+
+    study = load_study(study_titled(tmp_path, "Memory & town study"))
+    port = free_port()
+    server = make_server("true", port=port, text=study.texts.ui)
+    runner = await run_server(server)
+    try:
+        async with aiohttp.ClientSession() as http:
+            async with http.get(f"http://127.0.0.1:{port}/") as resp:
+                assert resp.status == 200
+                page = await resp.text()
+            assert "<title>Memory &amp; town study</title>" in page
+            assert "googleapis" not in page and "fonts.g" not in page
+            assets = page_assets(page)
+            assert any(a.endswith(".ttf") for a in assets) and any(a.endswith("textual.js") for a in assets)
+            for url in assets:
+                assert url.startswith(f"http://127.0.0.1:{port}/static/"), url  # this server, nothing else
+                async with http.get(url) as resp:
+                    assert resp.status == 200, url
+                    body = await resp.read()
+                if url.endswith(".css"):
+                    assert not [u for u in page_assets(f"<style>{body.decode()}</style>") if "://" in u], url
+    finally:
+        await runner.cleanup()
+
+
+async def test_an_address_whose_tab_used_up_its_codes_waits_before_the_next_tab(tmp_path: Path) -> None:
+    """Issue 10.13: closing a tab after too many wrong codes and opening a new one reset the brake."""
+    from trustgame.remote.serve import make_server
+    from trustgame.study.code_attempts import EXIT_TOO_MANY_WRONG_CODES
+
+    port = free_port()
+    record = tmp_path / "argv"
+    # a stand-in game that records its command line and exits as after five wrong codes
+    script = tmp_path / "game.sh"
+    script.write_text(f'echo "$*" >> {record}\nexit {EXIT_TOO_MANY_WRONG_CODES}\n')
+    server = make_server(f"sh {script}", port=port)
+    runner = await run_server(server)
+    url = f"ws://127.0.0.1:{port}/ws?width=80&height=24"
+    try:
+        async with aiohttp.ClientSession() as http:
+            async with http.ws_connect(url) as ws:
+                await wait_until(lambda: record.exists(), 10, "the tab's process to start")
+                await asyncio.sleep(0.3)
+                await ws.close()
+            await asyncio.sleep(0.3)
+            async with http.get(url) as refused:
+                assert refused.status == 429
+                assert 14 <= int(refused.headers["Retry-After"]) <= 16
+                assert "Please wait" in await refused.text()
+            # another address (a proxy on this machine says whose request it is) is not held up …
+            server.ledger.wrong.clear()
+            server.ledger.record("203.0.113.9", 5, time.monotonic())
+            async with http.get(url, headers={"X-Forwarded-For": "198.51.100.1, 203.0.113.9"}) as refused:
+                assert refused.status == 429  # the proxy's own (last) entry counts, not what the client wrote
+            async with http.ws_connect(url, headers={"X-Forwarded-For": "203.0.113.10"}) as ws:
+                await asyncio.sleep(0.3)
+            server.ledger.wrong["127.0.0.1"] = (5, time.monotonic() - 100)  # … and after the wait,
+            async with http.ws_connect(url) as ws:                          # the next tab counts on from 5
+                await wait_until(lambda: "--wrong-codes 5" in record.read_text(), 10, "the second tab")
+    finally:
+        await runner.cleanup()
+
+
+async def test_a_wrong_code_in_a_served_tab_holds_the_entry_screen(tmp_path: Path) -> None:
+    port = free_port()
+    codes = tmp_path / "codes.txt"
+    codes.write_text("P07-k3v9x2\n", encoding="utf-8")
+    proc = subprocess.Popen([str(TRUSTGAME), "serve", "--port", str(port), "--study", str(tiny_study(tmp_path)),
+                             "--sessions-dir", str(tmp_path / "s"), "--codes", str(codes)],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 20
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+                break
+            except OSError:
+                assert time.monotonic() < deadline
+                await asyncio.sleep(0.1)
+        async with aiohttp.ClientSession() as http, http.ws_connect(
+                f"ws://127.0.0.1:{port}/ws?width=100&height=30") as ws:
+            tab = Tab(ws)
+            await tab.expect("participant ID")
+            await tab.press("P07-guess", "enter")
+            await tab.expect("try again in 1 s")
+            await tab.press("\r\r\r")  # Enter hammered during the wait: not another attempt (it would say 2 s)
+            await asyncio.sleep(1.5)
+            await tab.press("\r")
+            await tab.expect("try again in 2 s")  # the second attempt, after the wait, doubles it
+            await asyncio.sleep(2.5)
+            await tab.press(*["\x7f"] * 9, "P07-k3v9x2", "enter")
+            await tab.expect("Consent to take part")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=15)

@@ -251,7 +251,7 @@ def test_other_command_starts_the_game_instead(participant, tmp_path) -> None:
 def test_environment_sent_by_the_client_does_not_reach_the_game(participant, sshd, tmp_path) -> None:
     """Issue 10.13: with ``AcceptEnv PYTHONPATH`` on the server, ``ssh -o SendEnv=PYTHONPATH`` made the game's
     Python import the client's ``sitecustomize`` — their code, running as the study account."""
-    _, sessions = participant
+    del participant  # its key and authorized_keys line are what this test logs in with
     evil = tmp_path / "evil"
     evil.mkdir()
     ran = tmp_path / "client code ran"

@@ -20,6 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-scale", type=float, metavar="X", help="multiply the real search waits (0 = none)")
     p.add_argument("--codes", metavar="FILE",
                    help="only the participant IDs listed in FILE may start or resume a session on the entry screen")
+    # set by ``serve`` for a new tab: wrong codes the client's address typed in earlier tabs (the delays go on doubling)
+    p.add_argument("--wrong-codes", type=int, default=0, help=argparse.SUPPRESS)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,7 +55,8 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
         app = make_app(study=study, sessions_root=Path(args.sessions_dir), participant_id=args.participant,
                        run_mode="pilot" if pilot else "real",
                        mode=UIMode(pilot=pilot, locked=getattr(args, "locked", False)),
-                       order=getattr(args, "order", None), allowed_ids=allowed)
+                       order=getattr(args, "order", None), allowed_ids=allowed,
+                       wrong_codes=max(0, getattr(args, "wrong_codes", 0)))
         try:
             app.run()
         finally:  # the App releases it on unmount; this covers an App that never got that far

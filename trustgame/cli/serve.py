@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--max-sessions: must be ≥ 1 (got {args.max_sessions})")
     if args.public_url and not args.public_url.startswith(("http://", "https://")):
         raise CliError(f"--public-url must start with https:// (or http://), got {args.public_url!r}")
-    load_study_arg(args)  # a broken study fails now, not in every participant's tab
+    study = load_study_arg(args)  # a broken study fails now, not in every participant's tab
     sessions = Path(args.sessions_dir)
     try:
         sessions.mkdir(parents=True, exist_ok=True)
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     if not is_loopback(args.host):
         print(PUBLIC_WARNING.format(host=args.host), file=sys.stderr)
     server = make_server(command, host=args.host, port=args.port, public_url=args.public_url,
-                         max_sessions=args.max_sessions)
+                         max_sessions=args.max_sessions, text=study.texts.ui)
     print(f"trustgame serve: {server.public_url}  (each tab runs: {command})", file=sys.stderr, flush=True)
     server.serve()
     return 0

@@ -101,8 +101,8 @@ def load_allowed_ids(path: Path | str) -> frozenset[str]:
     try:
         lines = raw.decode("utf-8-sig").splitlines()
     except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
-        raise ValueError(f"codes file {path}, line {line}: not UTF-8 text; save it as UTF-8 (plain text)") from None
+        bad_line = raw[:exc.start].count(b"\n") + 1
+        raise ValueError(f"codes file {path}, line {bad_line}: not UTF-8 text; save it as UTF-8 (plain text)") from None
     ids = []
     for n, line in enumerate(lines, 1):
         text = line.split("#", 1)[0].strip()

@@ -78,9 +78,11 @@ class TrustGameApp(App[None]):
 
     def __init__(self, protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
                  run_mode: str = "real", mode: UIMode = UIMode(),
-                 allowed_ids: frozenset[str] | None = None) -> None:
+                 allowed_ids: frozenset[str] | None = None, wrong_codes: int = 0) -> None:
         super().__init__()
         self.allowed_ids = allowed_ids  # entry screen: only these IDs may start or resume (None = any valid ID)
+        self.wrong_codes = wrong_codes  # codes refused so far (``serve`` passes those of earlier tabs from the address)
+        self._wrong_here = 0  # … and on this entry screen (at most MAX_WRONG_CODES)
         self.protocol = protocol
         self.study = study if study is not None or protocol is None else protocol.study
         self.sessions_root = sessions_root
@@ -131,7 +133,7 @@ class TrustGameApp(App[None]):
         if self.study is None or self.sessions_root is None:
             raise RuntimeError("TrustGameApp needs study= and sessions_root= to start a session itself")
         if self.allowed_ids is not None and participant_id not in self.allowed_ids:
-            self._refuse_entry("entry.not_listed")
+            self._wrong_code()
             return
         try:
             self.protocol = Protocol.start(self.study, self.sessions_root, participant_id, self.run_mode)
@@ -146,6 +148,23 @@ class TrustGameApp(App[None]):
             return
         self.mode = self.mode.for_study(self.protocol.study)  # a resumed session's own text, not the file's
         self.show_step(self.protocol.step)
+
+    def _wrong_code(self) -> None:
+        """A code not on the list: the entry screen waits, longer each time; after too many the game closes."""
+        from trustgame.study import code_attempts
+
+        self.wrong_codes += 1
+        self._wrong_here += 1
+        if not isinstance(self.screen, EntryScreen):
+            return
+        if self._wrong_here >= code_attempts.MAX_WRONG_CODES:
+            self.screen.hold(None, self.mode.text("entry.too_many"))
+            self.set_timer(code_attempts.CLOSE_AFTER_S,
+                           lambda: self.exit(return_code=code_attempts.EXIT_TOO_MANY_WRONG_CODES))
+            return
+        delay = code_attempts.wrong_code_delay(self.wrong_codes)
+        self.screen.hold(delay, self.mode.text("entry.not_listed") + " "
+                         + self.mode.text("entry.wait", seconds=self.mode.text.amount(delay)))
 
     def _refuse_entry(self, entry: str, detail: str = "") -> None:
         """Say on the entry screen why the ID can't start (the UI text's ``entry``), and, for the
@@ -540,7 +559,7 @@ class TrustGameApp(App[None]):
 def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
              participant_id: str | None = None, run_mode: str = "real", mode: UIMode = UIMode(),
              order: int | None = None, allowed_ids: frozenset[str] | None = None,
-             simulated: Any = None) -> TrustGameApp:
+             simulated: Any = None, wrong_codes: int = 0) -> TrustGameApp:
     """Build the App the way the CLI and the tests do.
 
     With ``participant_id`` (and no protocol) the session is started or resumed here, so a bad ID or a
@@ -559,4 +578,4 @@ def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_ro
             raise ValueError("make_app needs study= and sessions_root= with a participant_id")
         protocol = Protocol.start(study, sessions_root, participant_id, run_mode, order=order, simulated=simulated)
     return TrustGameApp(protocol, study=study, sessions_root=sessions_root, run_mode=run_mode, mode=mode,
-                        allowed_ids=allowed_ids)
+                        allowed_ids=allowed_ids, wrong_codes=wrong_codes)

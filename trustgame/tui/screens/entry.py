@@ -44,6 +44,20 @@ class EntryScreen(Screen):
     def on_mount(self) -> None:
         self.query_one(Input).focus()
 
+    def hold(self, seconds: float | None, message: str) -> None:
+        """Show ``message`` and take no code for ``seconds`` (``None``: no more codes at all)."""
+        self.error, self.detail = message, ""
+        for widget in (self.query_one(Input), self.query_one("#start", Button)):
+            widget.disabled = True
+        if seconds is not None:
+            self.set_timer(seconds, self._release)
+
+    def _release(self) -> None:
+        self.query_one("#start", Button).disabled = False
+        field = self.query_one(Input)
+        field.disabled = False
+        field.focus()
+
     def watch_error(self, message: str) -> None:
         self.query_one("#entry-error", Label).update(message)
 

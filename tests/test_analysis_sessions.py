@@ -22,10 +22,10 @@ from trustgame.analysis.sessions import (
     QUESTIONNAIRE_COLUMNS_USED,
     TRIAL_COLUMNS_USED,
     load_sessions,
-    parse_include,
 )
 from trustgame.analysis.study_analysis import analyze_measures
 from trustgame.study import schema
+from trustgame.study.schema import parse_include
 
 STRATS = ("non_learner", "non_adaptive_learner", "adaptive_learner")
 TRIAL_COLUMNS = list(schema.TRIAL_COLUMNS)

@@ -29,7 +29,7 @@ from trustgame.study.exclusions import (
 )
 from trustgame.study.questionnaires import Instrument
 from trustgame.study.reader import SessionInfo, read_session_file, scan_sessions
-from trustgame.study.schema import MISSIONS_FILE, QUESTIONNAIRES_FILE, RUN_MODES, TRIALS_FILE
+from trustgame.study.schema import MISSIONS_FILE, QUESTIONNAIRES_FILE, TRIALS_FILE
 from trustgame.study.verify import verify_session
 
 TRIAL_COLUMNS_USED = ("participant_id", "mission", "strategy", "site", "agreed", "trust_after", "agent_wh_mean")
@@ -61,20 +61,6 @@ class SessionData:
     flagged: list[Exclusion] = field(default_factory=list)
     """Participants the study's declared rules exclude but whose data were kept (``load_sessions(...,
     declared=False)``: an export that shares them, flagged)."""
-
-
-def parse_include(text: str | None) -> tuple[str, ...]:
-    """``--include pilot,sim`` → ("real", "pilot", "sim"); "real" is always read."""
-    modes = ["real"]
-    for part in (text or "").split(","):
-        part = part.strip()
-        if not part:
-            continue
-        if part not in RUN_MODES:
-            raise ValueError(f"--include: unknown run mode {part!r} (choose from {', '.join(RUN_MODES)})")
-        if part not in modes:
-            modes.append(part)
-    return tuple(modes)
 
 
 def _read_csv(path: Path, needed: Sequence[str]) -> pd.DataFrame:

@@ -111,8 +111,8 @@ def _summary(result) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from trustgame.analysis.pipeline import analyze_sessions, analyze_table
-    from trustgame.analysis.sessions import parse_include
     from trustgame.cli import CliError
+    from trustgame.study.schema import parse_include
 
     sessions_dir = args.sessions_dir
     if args.table:

@@ -33,11 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from trustgame.analysis.sessions import parse_include
     from trustgame.cli import CliError
     from trustgame.export.dataset import check_out_dir, collect, staged_folder
     from trustgame.export.psychds import write_psychds
     from trustgame.export.wide import write_wide
+    from trustgame.study.schema import parse_include
 
     sessions_dir, out = args.sessions_dir, args.out
     if not sessions_dir.is_dir():

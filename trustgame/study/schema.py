@@ -41,6 +41,21 @@ DEFAULT_SESSIONS_DIR = "sessions"
 RUN_MODES: tuple[str, ...] = ("real", "pilot", "sim")
 """Run modes; each has its own folder under ``sessions/`` and they never mix."""
 
+
+def parse_include(text: str | None) -> tuple[str, ...]:
+    """``--include pilot,sim`` → ("real", "pilot", "sim"): the run modes a reader looks at, real always
+    first (``analyze``, ``export``, ``monitor``); ``ValueError`` naming an unknown run mode."""
+    modes = ["real"]
+    for part in (text or "").split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if part not in RUN_MODES:
+            raise ValueError(f"--include: unknown run mode {part!r} (choose from {', '.join(RUN_MODES)})")
+        if part not in modes:
+            modes.append(part)
+    return tuple(modes)
+
 STATUSES: tuple[str, ...] = ("in_progress", "completed", "aborted", "withdrawn")
 """Values of ``session.json["status"]``."""
 

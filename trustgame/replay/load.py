@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from trustgame.engine.config import rating_to_unit
+from trustgame.study.live import step_words
 from trustgame.study.printable import printable, printable_tree
 from trustgame.study.reader import SessionInfo, read_event_log, read_session, read_table
 from trustgame.study.schema import (
@@ -283,32 +284,17 @@ def _key(event: Mapping[str, Any]) -> tuple[Any, ...]:
     return tuple(key) if isinstance(key, list) else ()
 
 
-def _step_name(key: Any) -> str:
-    """A logged step key (["site", 2, 7]) as words: "mission 2, site 7"."""
-    if not isinstance(key, list) or not key:
-        return "an unknown step"
-    kind, *rest = key
-    if kind in ("site", "outcome", "rating") and len(rest) == 2:
-        what = {"site": "choice", "outcome": "outcome", "rating": "trust rating"}[kind]
-        return f"mission {rest[0]}, site {rest[1]} ({what})"
-    if kind == "questionnaire" and len(rest) == 2:
-        return f"mission {rest[0]}, questionnaire {rest[1] + 1}"
-    if rest:
-        return f"{str(kind).replace('_', ' ')} of mission {rest[0]}"
-    return str(kind).replace("_", " ")
-
-
 def _session_notes(events: list[dict[str, Any]]) -> list[str]:
     notes = []
     for e in events:
         kind = e.get("kind")
         when = str(e.get("utc", ""))[:19].replace("T", " ")
         if kind == "suspend":
-            notes.append(f"suspended at {_step_name(e.get('at_step'))} ({e.get('reason', '?')}), {when} UTC")
+            notes.append(f"suspended at {step_words(e.get('at_step'))} ({e.get('reason', '?')}), {when} UTC")
         elif kind == "resume":
-            notes.append(f"resumed at {_step_name(e.get('at_step'))}, {when} UTC")
+            notes.append(f"resumed at {step_words(e.get('at_step'))}, {when} UTC")
         elif kind == "withdraw":
-            notes.append(f"withdrew at {_step_name(e.get('at_step'))}, {when} UTC")
+            notes.append(f"withdrew at {step_words(e.get('at_step'))}, {when} UTC")
     return notes
 
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 from collections import Counter
 from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -152,14 +153,41 @@ def order_counts(sessions: Iterable[SessionInfo], study_name: str, study_version
     return counts
 
 
+@dataclass(frozen=True)
+class OrderUsage:
+    """The counterbalancing state of one study name and version (rule 3): per order index, its completed
+    real sessions and its provisional slots (real sessions in progress within the resume limit)."""
+
+    completed: Counter[int]
+    provisional: Counter[int]
+
+    @property
+    def n_orders(self) -> int:
+        return len(self.completed)
+
+    def used(self, index: int) -> int:
+        """What the next assignment counts for ``index``: completed plus provisional."""
+        return self.completed[index] + self.provisional[index]
+
+    @property
+    def next_index(self) -> int:
+        """The order the next real participant gets: the least used, ties to the lowest index."""
+        return min(range(self.n_orders), key=lambda k: (self.used(k), k))
+
+
+def order_usage(sessions: Iterable[SessionInfo], study_name: str, study_version: str, n_orders: int,
+                max_age_hours: float, now: datetime | None = None) -> OrderUsage:
+    """Rule 3's counts over ``sessions`` (any run modes: only real ones count), as of ``now``."""
+    sessions = list(sessions)
+    return OrderUsage(order_counts(sessions, study_name, study_version, n_orders),
+                      order_counts(sessions, study_name, study_version, n_orders, status="in_progress",
+                                   max_age_hours=max_age_hours, now=now))
+
+
 def next_order_index(sessions_root: Path, study: StudyConfig) -> int:
     """The order index the next real participant of ``study`` gets (rule 3)."""
-    n = len(study.orders)
-    sessions = iter_sessions(sessions_root, ("real",))
-    done = order_counts(sessions, study.name, study.version, n)
-    running = order_counts(sessions, study.name, study.version, n, status="in_progress",
-                           max_age_hours=study.resume.max_age_hours)
-    return min(range(n), key=lambda k: (done[k] + running[k], k))
+    return order_usage(iter_sessions(sessions_root, ("real",)), study.name, study.version, len(study.orders),
+                       study.resume.max_age_hours).next_index
 
 
 # -- 4. the new session ---------------------------------------------------------------------------------

@@ -211,6 +211,21 @@ def _is_stale(path: Path, info: dict[str, Any] | None) -> bool:
     return recorded is not None and now is not None and recorded != now  # the pid was reused
 
 
+def lock_held(sessions_root: Path, run_mode: str, participant_id: str) -> bool | None:
+    """Whether a live process holds the participant's lock, read without touching it (the monitor asks):
+    True when its process runs on this machine, False when there is no lock or only a stale one (its
+    process is gone), None when that can't be told (a lock from another machine, or one being written)."""
+    path = lock_path(sessions_root, run_mode, participant_id)
+    if not path.exists():
+        return False
+    info = _read_lock(path)
+    if _is_stale(path, info):
+        return False
+    if info is None or info.get("host") != socket.gethostname():
+        return None
+    return True
+
+
 def _create_exclusive(path: Path, owner: dict[str, Any]) -> bool:
     try:
         fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)

@@ -8,7 +8,8 @@ through this module, so what a folder means is decided in one place:
   folders whose ``session.json`` can't be read (never silently skipped), and a :class:`SessionScanner`
   kept between scans re-reads only the files that changed (a monitor polling hundreds of sessions);
 - :func:`read_event_log` reads ``events.jsonl`` — all of it, or only what was appended after an
-  offset, leaving a line that is still being written for the next read;
+  offset, leaving a line that is still being written for the next read; an :class:`EventFollower`
+  keeps that offset for one live session;
 - :func:`read_table` and :func:`count_rows` read the CSV files (standard library only: pandas stays in
   ``trustgame.analysis``).
 
@@ -214,6 +215,26 @@ class SessionInfo:
     def planned_sites(self) -> int | None:
         """Sites per mission the session's study plans (None when not recorded)."""
         return _int(self.model.get("n_sites"))
+
+    @property
+    def orders(self) -> tuple[tuple[str, ...], ...]:
+        """The strategy orders of the session's counterbalancing design (its ``order_index`` indexes them),
+        or () when not recorded."""
+        found = self._section("counterbalancing").get("orders")
+        if not isinstance(found, list):
+            return ()
+        return tuple(tuple(str(s) for s in o) for o in found if isinstance(o, list))
+
+    @property
+    def overrides(self) -> tuple[str, ...]:
+        """The command-line overrides that made the session a variant of its study file, as
+        ``key=value`` texts (the ``overrides`` its configuration records, ``[{"key": …, "value": …}]``);
+        () for the study as written."""
+        found = self.config.get("overrides")
+        if not isinstance(found, list):
+            return ()
+        return tuple(f"{o.get('key')}={json.dumps(o.get('value'), ensure_ascii=False)}"
+                     for o in found if isinstance(o, Mapping))
 
     @property
     def resume_limit_hours(self) -> float:
@@ -441,6 +462,40 @@ def read_event_log(session_dir: Path | str, start: int = 0, *, follow: bool = Fa
         data = data[:data.rfind(b"\n") + 1]
     events, torn = _parse_lines(data)
     return EventLog(tuple(events), torn, start + len(data), unterminated)
+
+
+class EventFollower:
+    """Follow one session's ``events.jsonl`` as it grows, for a monitor polling it: each :meth:`poll`
+    costs one ``stat`` while nothing was appended, and reads only the bytes added since the last poll
+    (``read_event_log(..., follow=True)``: a line still being written is read whole by a later poll).
+
+    The log is append-only; should it ever be shorter than what was read, or another file (a folder
+    moved back in place), it is read again from the start and :meth:`poll` says so (``restarted``)."""
+
+    def __init__(self, session_dir: Path | str) -> None:
+        self.folder = Path(session_dir)
+        self.end = 0
+        """Byte offset after the last complete line read."""
+        self.torn = 0
+        """Lines read so far that are not JSON (torn by a killed process)."""
+        self._identity: tuple[int, int] | None = None
+
+    def poll(self) -> tuple[tuple[dict[str, Any], ...], bool]:
+        """(the events appended since the last poll, whether the log was started again from its start)."""
+        try:
+            st = os.lstat(self.folder / EVENTS_FILE)  # a link is not followed (read_session_file refuses it)
+        except FileNotFoundError:
+            return (), False
+        identity = (st.st_dev, st.st_ino)
+        restarted = False
+        if identity != self._identity or st.st_size < self.end:
+            restarted = self._identity is not None
+            self._identity, self.end, self.torn = identity, 0, 0
+        if st.st_size <= self.end:
+            return (), restarted
+        log = read_event_log(self.folder, self.end, follow=True)
+        self.end, self.torn = log.end, self.torn + log.torn
+        return log.events, restarted
 
 
 def read_events(session_dir: Path | str) -> list[dict[str, Any]]:

@@ -44,13 +44,13 @@ from __future__ import annotations
 
 import enum
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
-from trustgame.engine import Belief, adapts
+from trustgame.engine import STRATEGIES, adapts
 from trustgame.engine.config import RATING_MAX, rating_to_unit
 from trustgame.engine.measures import mean_trust
 from trustgame.engine.rewards import myopic_action
@@ -347,7 +347,8 @@ class SiteKind(StepKind):
                           mission_clock_s=state.mission_clock(), drone_threat=float(ms.mission.drone_threat[i - 1]),
                           recommendation=ms.site_recommendation, search_s_robot=st.timing.search_s_robot,
                           search_s_no_robot=st.timing.search_s_no_robot,
-                          belief={**b.to_dict(), "last_rating": rating_to_unit(ms.ratings[-1]), "reason": _reason(b)},
+                          belief={**b.to_dict(), "last_rating": rating_to_unit(ms.ratings[-1]),
+                                  "reason": recommendation_reason(b.to_dict())},
                           strategy=ms.strategy)
 
     def validate(self, study: StudyConfig, key: Key, value: Any) -> steps.Choice:
@@ -485,10 +486,17 @@ SEQUENCE: tuple[StepKind, ...] = (
 """Every step kind, in session order within each scope (the study decides how often each appears)."""
 
 
-def _reason(b: Belief) -> str:
-    """A researcher-facing sentence explaining the recommendation (pilot panel)."""
-    choice = "Use the robot" if b.recommendation else "Go without the robot"
-    goal = "the learned weight" if adapts(b.strategy) else "its own weight"
-    return (f"{choice}: it scores {abs(b.q_robot - b.q_no_robot):.3f} higher over the rest of the mission, "
-            f"optimising {goal} (w_r {b.w_r:.2f}) with the human modelled at ŵ {b.wh_mean:.2f} "
-            f"and trust {b.trust_estimate:.2f}.")
+def recommendation_reason(belief: Mapping[str, Any]) -> str | None:
+    """A researcher-facing sentence explaining the recommendation (the researcher panel), from the agent's
+    belief as logged with the site (``Belief.to_dict()``); None when the belief lacks what it needs."""
+    try:
+        robot, q_robot, q_no = bool(belief["recommendation"]), float(belief["q_robot"]), float(belief["q_no_robot"])
+        w_r, wh, trust, strategy = (float(belief["w_r"]), float(belief["wh_mean"]), float(belief["trust_estimate"]),
+                                    str(belief["strategy"]))
+    except (KeyError, TypeError, ValueError):
+        return None
+    choice = "Use the robot" if robot else "Go without the robot"
+    goal = "the learned weight" if strategy in STRATEGIES and adapts(strategy) else "its own weight"
+    return (f"{choice}: it scores {abs(q_robot - q_no):.3f} higher over the rest of the mission, "
+            f"optimising {goal} (w_r {w_r:.2f}) with the human modelled at ŵ {wh:.2f} "
+            f"and trust {trust:.2f}.")

@@ -105,12 +105,16 @@ def table_row(site: SiteReplay) -> tuple[str, ...]:
             DASH if site.rating is None else str(site.rating), num(site.value("trust_estimate")))
 
 
-def site_text(mission: MissionReplay, site: SiteReplay) -> Text:
+STOPPED_HERE = "the session stopped here"
+
+
+def site_text(mission: MissionReplay, site: SiteReplay, here: str = STOPPED_HERE) -> Text:
+    """A site's detail; ``here`` says what an unfinished site means (a live view: the participant is on it)."""
     text = Text()
     text.append(f"Mission {mission.position} · site {site.site} of {mission.n_sites or '?'}", style="bold")
     text.append(f" · {strategy_label(mission.strategy)}")
     if site.stage != STAGE_COMPLETE:
-        text.append(f"  [{site.stage}: the session stopped here]", style="bold yellow")
+        text.append(f"  [{site.stage}: {here}]", style="bold yellow")
     text.append("\n")
     text.append(f"drone {pct(site.drone_threat)} (prior {pct(site.threat_prior)}) · agent recommended ")
     text.append(choice(site.recommendation), style="bold")

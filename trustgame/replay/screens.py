@@ -16,6 +16,7 @@ from textual.widgets import DataTable, Footer, Static, Tab, Tabs
 
 from trustgame.replay.load import MissionReplay, SessionReplay, SiteReplay
 from trustgame.replay.render import (
+    STOPPED_HERE,
     TABLE_COLUMNS,
     belief_text,
     header_text,
@@ -28,6 +29,9 @@ from trustgame.replay.widgets import TrustPlot
 
 
 class ReplayScreen(Screen[None]):
+    here = STOPPED_HERE
+    """What an unfinished site means here (``render.site_text``)."""
+
     BINDINGS = [
         Binding("right,n", "step(1)", "Next site", priority=True),
         Binding("left,p", "step(-1)", "Prev site", priority=True),
@@ -49,8 +53,12 @@ class ReplayScreen(Screen[None]):
 
     def _first_mission(self) -> int:
         """Open on the mission the session stopped in (or mission 1)."""
+        return self._latest_mission() if self.session.status != "completed" else 1
+
+    def _latest_mission(self) -> int:
+        """The last mission with a site shown (1 before any)."""
         started = [m.position for m in self.session.missions if m.sites]
-        return started[-1] if started and self.session.status != "completed" else 1
+        return started[-1] if started else 1
 
     # -- layout -------------------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -107,6 +115,26 @@ class ReplayScreen(Screen[None]):
         self.show_site(max(0, index))
         self.query_one("#scores", Static).update(scores_text(self.session, number))
 
+    def update_session(self, session: SessionReplay) -> None:
+        """Show a newer reading of the same session (``trustgame monitor`` follows a live one). A view on
+        the last site recorded of the latest mission moves on with the participant; a view the
+        researcher moved elsewhere stays where it is."""
+        if not self._loaded or not session.missions:
+            self.session = session
+            return
+        following = (self.mission_no == self._latest_mission()
+                     and self.site_index >= len(self.mission.sites) - 1)
+        self.session = session
+        self.query_one("#replay-header", Static).update(header_text(session))
+        for m in session.missions:
+            self.query_one(f"#mission-{m.position}", Tab).label = mission_tab_label(m)
+        latest = self._latest_mission()
+        if following and latest != self.mission_no:
+            self._positions.pop(latest, None)  # open it where the participant is
+            self.select_mission(latest)
+        else:
+            self._load_mission(self.mission_no, start_at=len(self.mission.sites) - 1 if following else self.site_index)
+
     def select_mission(self, number: int) -> None:
         """Show mission ``number`` (keys, tabs); the tab strip follows."""
         if not 1 <= number <= len(self.session.missions):
@@ -145,7 +173,7 @@ class ReplayScreen(Screen[None]):
             belief.update("")
             plot.show(m, None)
             return
-        detail.update(site_text(self.mission, site))
+        detail.update(site_text(self.mission, site, self.here))
         belief.update(belief_text(site))
         plot.show(self.mission, site.site)
 

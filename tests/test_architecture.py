@@ -16,10 +16,12 @@ PRIVATE_NAMES = {"_compositor", "_bindings_ready", "_time", "_bindings", "_merge
 PRIVATE_CLASSES = {"-active", "-selected"}
 
 LAYERS = {"engine": 0, "resources": 0, "parallel": 0, "study": 1, "bench": 1.5, "analysis": 2, "tui": 2, "remote": 3, "replay": 3, "export": 3,
-          "cli": 4, "__main__": 5}
+          "monitor": 3.5, "cli": 4, "__main__": 5}
 """The README's layers (``bench.py`` sits with ``study``; ``resources`` only locates the shipped assets and
 ``parallel`` only runs worker processes, both standard library only): a
-module imports its own package and lower layers only, so ``analysis`` and ``tui`` never import each other."""
+module imports its own package and lower layers only, so ``analysis`` and ``tui`` never import each other.
+``monitor`` sits above ``replay``: it shows a live session with the replay viewer's views and the TUI's
+researcher panel."""
 
 
 def module_name(path: Path) -> str:

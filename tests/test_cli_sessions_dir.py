@@ -11,7 +11,7 @@ import pytest
 from trustgame.cli import build_parser, main
 from trustgame.study.schema import DEFAULT_SESSIONS_DIR
 
-USES_SESSIONS = ("analyze", "autoplay", "export", "pilot", "play", "serve", "sessions", "simulate", "ssh-config", "verify")
+USES_SESSIONS = ("analyze", "autoplay", "export", "monitor", "pilot", "play", "serve", "sessions", "simulate", "ssh-config", "verify")
 
 
 def subcommands() -> dict[str, argparse.ArgumentParser]:

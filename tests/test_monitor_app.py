@@ -1,0 +1,199 @@
+"""The monitor through ``App.run_test`` + Pilot, against participants' processes writing real session
+folders at the same time (``monitor_writer.py``, one subprocess each): rows and alerts appear within the
+2 s the monitor promises, a row opens the participant's live session view, and the monitor never writes."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from monitor_support import at, fingerprint, play, start
+from trustgame.cli import main
+from trustgame.monitor.app import MonitorApp
+from trustgame.monitor.options import MonitorOptions
+from trustgame.monitor.session_view import SessionScreen
+from trustgame.monitor.widgets import AlertList, SessionTable
+from trustgame.study import steps
+from trustgame.study.live import step_name
+
+TESTS = Path(__file__).parent
+DEADLINE_S = 2.0
+SIZE = (110, 32)
+
+
+class Writer:
+    """One participant's process (``monitor_writer.py``) and its replies."""
+
+    def __init__(self, proc: asyncio.subprocess.Process) -> None:
+        self.proc = proc
+
+    @classmethod
+    async def start(cls, root: Path, participant: str, order: int) -> Writer:
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+        proc = await asyncio.create_subprocess_exec(
+            sys.executable, str(TESTS / "monitor_writer.py"), str(root), participant, str(order),
+            stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE, env=env)
+        writer = cls(proc)
+        assert (await writer.reply()).startswith("ready ")
+        return writer
+
+    async def reply(self) -> str:
+        assert self.proc.stdout is not None
+        line = await asyncio.wait_for(self.proc.stdout.readline(), timeout=60)
+        assert line, "the participant's process ended early"
+        return line.decode().strip()
+
+    async def send(self, command: str) -> str:
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(f"{command}\n".encode())
+        await self.proc.stdin.drain()
+        return await self.reply()
+
+    async def close(self) -> None:
+        if self.proc.returncode is None:
+            self.proc.kill()
+        await self.proc.wait()
+
+
+def cell(app: MonitorApp, participant: str, column: str) -> str | None:
+    table = app.screen.query_one(SessionTable)
+    for row in app.snapshot.rows if app.snapshot else ():
+        if row.participant == participant and row.key in {str(k.value) for k in table.rows}:
+            return str(table.get_cell(row.key, column))
+    return None
+
+
+async def within(pilot, condition, deadline: float = DEADLINE_S) -> float:
+    """Seconds until ``condition()`` held on screen; fails after ``deadline``."""
+    started = time.monotonic()
+    while not condition():
+        if time.monotonic() - started > deadline:
+            pytest.fail(f"not on screen within {deadline} s")
+        await pilot.pause(0.05)
+    return time.monotonic() - started
+
+
+def expected_step(reply: str) -> str:
+    key = json.loads(reply.removeprefix("at "))
+    place = f"M{key[1]} S{key[2]} " if key[0] in ("site", "outcome", "rating") else f"M{key[1]} " if len(key) > 1 else ""
+    return place + step_name(key)
+
+
+async def test_rows_follow_each_answer_of_live_participants_within_two_seconds(tmp_path) -> None:
+    app = MonitorApp(MonitorOptions(tmp_path))
+    async with app.run_test(size=SIZE) as pilot:
+        first, second = await Writer.start(tmp_path, "L01", 0), await Writer.start(tmp_path, "L02", 1)
+        try:
+            await within(pilot, lambda: cell(app, "L01", "state") == "playing" and cell(app, "L02", "state") == "playing")
+            latencies = []
+            for n in range(12):
+                writer, who = (first, "L01") if n % 3 else (second, "L02")
+                shown = expected_step(await writer.send("answer"))
+                latencies.append(await within(pilot, lambda w=who, s=shown: cell(app, w, "step") == s))
+            assert cell(app, "L01", "order") == "#0" and cell(app, "L02", "order") == "#1"
+            assert max(latencies) <= DEADLINE_S
+            assert await first.send("withdraw") == "withdrawn"
+            await within(pilot, lambda: any(a.rule == "withdrew" for a in app.screen.query_one(AlertList).alerts))
+            assert cell(app, "L01", "state") == "! withdrawn" and cell(app, "L01", "step") == "–"
+            assert "L01 withdrew at mission" in str(app.screen.query_one(AlertList).get_option_at_index(0).prompt)
+            assert await second.send("suspend") == "suspended"
+            await within(pilot, lambda: cell(app, "L02", "state") == "! suspended")
+        finally:
+            await first.close()
+            await second.close()
+
+
+async def test_a_participant_process_killed_mid_session_is_a_critical_alert(tmp_path) -> None:
+    app = MonitorApp(MonitorOptions(tmp_path))
+    async with app.run_test(size=SIZE) as pilot:
+        writer = await Writer.start(tmp_path, "K01", 2)
+        try:
+            for _ in range(9):
+                await writer.send("answer")
+            await within(pilot, lambda: cell(app, "K01", "state") == "playing")
+            writer.proc.send_signal(signal.SIGKILL)  # no suspend saved, the lock left behind
+            await writer.proc.wait()
+            await within(pilot, lambda: cell(app, "K01", "state") == "‼ not running")
+            (alert,) = [a for a in app.screen.query_one(AlertList).alerts if a.rule == "not_running"]
+            assert alert.level == "critical" and "K01's game is not running" in alert.text
+        finally:
+            await writer.close()
+
+
+async def test_a_row_opens_the_participants_session_live_and_escape_returns(tmp_path) -> None:
+    app = MonitorApp(MonitorOptions(tmp_path))
+    async with app.run_test(size=(130, 40)) as pilot:
+        writer = await Writer.start(tmp_path, "D01", 3)
+        try:
+            reply = ""
+            while not reply.startswith('at ["site", 1, 3]'):
+                reply = await writer.send("answer")
+            await within(pilot, lambda: cell(app, "D01", "step") == "M1 S3 choice")
+            await pilot.press("enter")
+            await within(pilot, lambda: isinstance(app.screen, SessionScreen))
+            screen = app.screen
+            panel = str(screen.query_one("#now-panel").content)
+            assert "agent: " in panel and "P(follow)" in panel and "why: " in panel
+            assert "D01 · now: mission 1, site 3" in str(screen.query_one("#now-panel").border_title)
+            assert screen.site.site == 3 and "the participant is here now" in str(screen.query_one("#site-detail").content)
+            for _ in range(3):  # the site's choice, outcome and rating: site 4 comes up
+                reply = await writer.send("answer")
+            assert reply == 'at ["site", 1, 4]'
+            await within(pilot, lambda: screen.site is not None and screen.site.site == 4)
+            assert "mission 1, site 4" in str(screen.query_one("#now-panel").border_title)
+            await pilot.press("left")  # the researcher looks back: the view stays there
+            await writer.send("answer")
+            await pilot.pause(1.5)
+            assert screen.site.site == 3
+            await pilot.press("escape")
+            assert not isinstance(app.screen, SessionScreen)
+            assert app.screen.query_one(SessionTable).selected is not None
+        finally:
+            await writer.close()
+
+
+async def test_the_monitor_never_writes_to_the_sessions_folder(tmp_path) -> None:
+    """Files, folders (hidden ones and the locks too), their contents and mtimes: all unchanged after the
+    monitor polled them, listed them and opened every session."""
+    sessions = []
+    for n, stop in enumerate((at(steps.TrustRating, 1, 2), at(steps.Site, 2, 1), lambda step: False)):
+        proto, drv = start(tmp_path, f"R{n}", order=n)
+        play(proto, drv, stop)
+        if n < 2:
+            proto.suspend("test")
+        else:
+            proto.withdraw()
+        proto.close()
+        sessions.append(proto.session_dir)
+    (tmp_path / "pilot").mkdir()
+    before = fingerprint(tmp_path)
+    app = MonitorApp(MonitorOptions(tmp_path, run_modes=("real", "pilot", "sim")))
+    async with app.run_test(size=SIZE) as pilot:
+        await within(pilot, lambda: app.snapshot is not None and len(app.snapshot.rows) == 3)
+        for _ in range(3):
+            await pilot.press("enter")
+            await within(pilot, lambda: isinstance(app.screen, SessionScreen))
+            await pilot.press("r", "right", "tab", "r", "escape", "down")
+        await within(pilot, lambda: app.polls >= 4, deadline=6)
+    assert fingerprint(tmp_path) == before
+
+
+def test_the_command_refuses_a_missing_folder_and_a_slow_interval(tmp_path, capsys) -> None:
+    assert main(["monitor", "--sessions-dir", str(tmp_path / "nowhere")]) == 2
+    assert "no sessions folder at" in capsys.readouterr().err
+    assert main(["monitor", "--sessions-dir", str(tmp_path), "--interval", "5"]) == 2
+    assert "at most 1 s" in capsys.readouterr().err
+    assert main(["monitor", "--sessions-dir", str(tmp_path), "--include", "bots"]) == 2
+    assert "unknown run mode 'bots'" in capsys.readouterr().err
+    assert main(["monitor", "--sessions-dir", str(tmp_path)]) == 2  # pytest's stdin is no terminal
+    assert "needs a terminal" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["monitor", "--idle-minutes", "0"])
+    assert "must be more than 0" in capsys.readouterr().err

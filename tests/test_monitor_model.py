@@ -195,6 +195,29 @@ def test_the_interruptions_a_session_logs_are_alerts(tmp_path, clock):
         proto.close()
 
 
+def test_a_window_too_small_now_is_an_alert_until_the_terminal_is_enlarged(tmp_path, clock):
+    """The sizes the game reports (Protocol.terminal_resized): the first in session.json, later ones as
+    resize events; the alert says what the participant sees and goes when the window is big enough."""
+    clock.at(0)
+    proto, drv = start(tmp_path, "P11", order=0)
+    try:
+        proto.terminal_resized(70, 20)  # shown at this size from the start
+        play(proto, drv, at(steps.Site, 1, 1))
+        m = monitor(tmp_path, 30)
+        (small,) = alerts_of(m.poll(), "window")
+        assert small.level == WARNING and small.text == ("P11's window is too small (70×20; the game needs 80×24): "
+                                                         "they see \"please enlarge\"")
+        proto.terminal_resized(100, 30)
+        assert alerts_of(m.poll(), "window") == []
+        proto.terminal_resized(100, 23)
+        (small,) = alerts_of(m.poll(), "window")
+        assert "(100×23;" in small.text
+        proto.suspend("sighup")  # no one sees it any more
+        assert alerts_of(m.poll(), "window") == []
+    finally:
+        proto.close()
+
+
 def test_a_folder_that_cannot_be_read_and_a_disk_nearly_full_are_alerts(tmp_path, clock):
     clock.at(0)
     proto, _ = start(tmp_path, "P09", order=0)

@@ -8,9 +8,10 @@ not log yet simply never raises its alert.
 
 Levels, most urgent first: **critical** (data or participants at risk now: a game that stopped without
 saving, a folder that can't be read, a disk that is full or read-only), **warning** (someone should look:
-a participant idle or disconnected, a withdrawal, an aborted session, a disk nearly full) and **notice**
-(an interruption that is over). Sessions log an interruption (the "please enlarge" notice, the withdraw
-dialog, Ctrl+Z) when it ends, so one still under way shows as the participant idle on their screen.
+a participant idle or disconnected, a window too small now, a withdrawal, an aborted session, a disk
+nearly full) and **notice** (an interruption that is over). Sessions log an interruption (the "please
+enlarge" notice, the withdraw dialog, Ctrl+Z) when it ends; a window too small now is known from the
+terminal sizes they record (``resize`` events), a withdraw dialog open now only as the participant idle.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from trustgame.study.live import LiveSession, step_words
 from trustgame.study.reader import SessionInfo, Unreadable
 from trustgame.study.schema import EVENTS_FILE
 from trustgame.study.timestamps import parse_utc
+from trustgame.tui.screens.dialogs import MIN_HEIGHT, MIN_WIDTH
 
 
 def clock(t: datetime | None) -> str:
@@ -129,6 +131,27 @@ def _interrupted(row: SessionRow, events: Sequence[Mapping[str, Any]], now: date
                  f"{step_words(e.get('step'))} (ended then){more}", when, row.key)
 
 
+def _window(row: SessionRow, events: Sequence[Mapping[str, Any]], now: datetime) -> Alert | None:
+    """The terminal is smaller than the game needs right now: the participant sees "please enlarge".
+    Its size is the last ``resize`` event's, or the first size, in ``session.json``'s environment."""
+    if not row.in_progress or row.state in ("suspended", "not running"):
+        return None
+    size: Any = None
+    when = None
+    if events:
+        size, when = (events[-1].get("width"), events[-1].get("height")), parse_utc(events[-1].get("utc"))
+    else:
+        environment = row.info.raw.get("environment")
+        size, when = (environment.get("terminal_size") if isinstance(environment, Mapping) else None), row.info.created
+    if not isinstance(size, (list, tuple)) or len(size) != 2 or not all(isinstance(v, int) for v in size):
+        return None
+    width, height = size
+    if width >= MIN_WIDTH and height >= MIN_HEIGHT:
+        return None
+    return Alert(WARNING, "window", f"{row.participant}'s window is too small ({width}×{height}; the game needs "
+                                    f"{MIN_WIDTH}×{MIN_HEIGHT}): they see \"please enlarge\"", when, row.key)
+
+
 SessionRule = Callable[[SessionRow, LiveSession, MonitorOptions, datetime], Alert | None]
 EventRule = Callable[[SessionRow, Sequence[Mapping[str, Any]], datetime], Alert | None]
 
@@ -139,6 +162,7 @@ EVENT_RULES: dict[str, EventRule] = {
     "withdraw": _withdrew,
     "abort": _aborted,
     "interruption": _interrupted,
+    "resize": _window,
 }
 """Per event kind, the rule given that session's events of the kind, oldest first (maybe none: a
 withdrawal is also known from the status alone)."""

@@ -22,7 +22,7 @@ class Alert:
     level: str
     rule: str
     """Which rule raised it (``idle``, ``not_running``, ``suspended``, ``withdrew``, ``aborted``,
-    ``expired``, ``interruption``, ``unreadable``, ``disk``)."""
+    ``expired``, ``interruption``, ``window``, ``unreadable``, ``disk``)."""
     text: str
     """One sentence for the researcher: who, what, where in the session, and what to do if anything.
     It holds text read from the sessions folder: show it only through ``trustgame.study.printable``."""

@@ -19,7 +19,7 @@ from trustgame.monitor.snapshot import CRITICAL, NOTICE, WARNING, DiskState
 from trustgame.study import assignment, schema, steps
 from trustgame.study.printable import printable
 from trustgame.study.reader import iter_sessions, read_events
-from trustgame.study.schema import SESSION_FILE
+from trustgame.study.schema import EVENTS_FILE, SESSION_FILE
 from trustgame.study.storage import MIN_FREE_BYTES
 from trustgame.study.timestamps import parse_utc
 
@@ -301,3 +301,24 @@ def test_optional_columns_are_left_out_from_the_right_until_the_table_fits():
     assert fit(COLUMNS, widths, 10 * len(required)) == required
     assert fit(COLUMNS, widths, 5) == required  # the needed columns stay (the table scrolls)
     assert next(c.key for c in COLUMNS if c.optional) == "done" == COLUMNS[len(required)].key
+
+
+def test_an_event_log_replaced_by_a_link_is_refused_and_said_so(tmp_path, clock):
+    """A tampered folder's events.jsonl → another file: the reader refuses it (never shown), the row keeps
+    what was read before and a critical alert names the link."""
+    clock.at(0)
+    proto, drv = start(tmp_path, "P12", order=0)
+    play(proto, drv, at(steps.Site, 1, 1))
+    proto.suspend("test")
+    m = monitor(tmp_path, 60)
+    before = by_participant(m.poll())["P12"]
+    log = proto.session_dir / EVENTS_FILE
+    secret = tmp_path / "secret.txt"
+    secret.write_text('{"kind": "end", "seq": 99}\n' * 50, encoding="utf-8")
+    log.unlink()
+    log.symlink_to(secret)
+    snap = m.poll()
+    (refused,) = alerts_of(snap, "unreadable")
+    assert refused.level == CRITICAL and "is a symbolic link" in refused.text and "P12's event log" in refused.text
+    row = by_participant(snap)["P12"]
+    assert (row.step, row.answered, row.state) == (before.step, before.answered, "suspended")

@@ -197,3 +197,25 @@ def test_the_command_refuses_a_missing_folder_and_a_slow_interval(tmp_path, caps
     with pytest.raises(SystemExit):
         main(["monitor", "--idle-minutes", "0"])
     assert "must be more than 0" in capsys.readouterr().err
+
+
+async def test_enter_on_an_alert_opens_the_session_it_is_about(tmp_path) -> None:
+    for n, stop in enumerate((at(steps.Site, 1, 2), at(steps.Outcome, 1, 3))):
+        proto, drv = start(tmp_path, f"A{n}", order=n)
+        play(proto, drv, stop)
+        proto.suspend("test")  # a warning each: "A0's game stopped at …"
+        proto.close()
+    app = MonitorApp(MonitorOptions(tmp_path))
+    async with app.run_test(size=SIZE) as pilot:
+        await within(pilot, lambda: len(app.screen.query_one(AlertList).alerts) == 2)
+        await pilot.press("tab")
+        assert isinstance(app.focused, AlertList)
+        alerts = app.focused
+        while alerts.highlighted != 1:
+            await pilot.press("down")
+        chosen = alerts.alerts[1]
+        await pilot.press("enter")
+        await within(pilot, lambda: isinstance(app.screen, SessionScreen))
+        wanted = app.snapshot.row(app.screen.key)
+        assert wanted is not None and app.screen.key == chosen.session and wanted.participant in chosen.text
+        assert f"{wanted.participant} · at the last site" in str(app.screen.query_one("#now-panel").border_title)

@@ -19,7 +19,7 @@ from trustgame.monitor.widgets import AlertList, OpenSession, SessionTable
 class OverviewScreen(Screen[None]):
     BINDINGS = [
         Binding("enter", "open", "Details", show=True),
-        Binding("tab", "focus_next", "Sessions/alerts", show=True),
+        Binding("tab", "app.focus_next", "Sessions/alerts", show=True),
         Binding("q", "app.quit", "Quit"),
     ]
 

@@ -32,9 +32,9 @@ def _now_mission(session: SessionReplay) -> MissionReplay | None:
     return started[-1] if started else None
 
 
-def now_panel(session: SessionReplay) -> tuple[str, Text]:
-    """The researcher panel's title and text for the latest site shown: what the agent believes now,
-    with the mission's estimates and ratings so far."""
+def now_panel(session: SessionReplay, live: bool) -> tuple[str, Text]:
+    """The researcher panel's title and text for the latest site shown: what the agent believes there,
+    with the mission's estimates and ratings so far; ``live``: a participant is on that site now."""
     mission = _now_mission(session)
     if mission is None:
         return "researcher panel", panel_text({}, "", None)
@@ -44,7 +44,7 @@ def now_panel(session: SessionReplay) -> tuple[str, Text]:
     belief = {**site.belief, "reason": recommendation_reason(site.belief)}
     if site.trust_before is not None:  # what the pilot panel calls the last rating: the one before this site
         belief["last_rating"] = rating_to_unit(site.trust_before)
-    where = "now" if session.status == "in_progress" else "at the last site"
+    where = "now" if live else "at the last site"
     return (f"{where}: mission {mission.position}, site {site.site}",
             panel_text(belief, mission.strategy, site.recommendation, estimates, ratings))
 
@@ -116,7 +116,7 @@ class SessionScreen(ReplayScreen):
         self._show_panel()
 
     def _show_panel(self) -> None:
-        title, text = now_panel(self.session)
+        title, text = now_panel(self.session, self.here == HERE_NOW)
         panel = self.query_one("#now-panel", ResearcherPanel)
         panel.update(text)
         panel.border_title = f"{printable(self.session.participant_id)} · {title} (r)"

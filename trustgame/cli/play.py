@@ -22,6 +22,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="only the participant IDs listed in FILE may start or resume a session on the entry screen")
     # set by ``serve`` for a new tab: wrong codes the client's address typed in earlier tabs (the delays go on doubling)
     p.add_argument("--wrong-codes", type=int, default=0, help=argparse.SUPPRESS)
+    # set by ``serve`` for a recruitment-panel link: the link's URL parameters (JSON), resolved again here
+    p.add_argument("--panel-params", metavar="JSON", help=argparse.SUPPRESS)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,6 +39,7 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
     if getattr(args, "locked", False) and not args.participant:
         raise CliError("--locked needs --participant ID")
     study = load_study_arg(args, getattr(args, "time_scale", None))
+    recruitment = _panel_link(study, args)
     allowed = None
     if getattr(args, "codes", None):
         from trustgame.study.participants import load_allowed_ids
@@ -56,7 +59,7 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
                        run_mode="pilot" if pilot else "real",
                        mode=UIMode(pilot=pilot, locked=getattr(args, "locked", False)),
                        order=getattr(args, "order", None), allowed_ids=allowed,
-                       wrong_codes=max(0, getattr(args, "wrong_codes", 0)))
+                       wrong_codes=max(0, getattr(args, "wrong_codes", 0)), recruitment=recruitment)
         try:
             app.run()
         finally:  # the App releases it on unmount; this covers an App that never got that far
@@ -65,6 +68,27 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
     if app.exit_watchdog is not None:  # the clean exit after SIGHUP/SIGTERM finished in time
         app.exit_watchdog.cancel()
     return _report(app, "pilot" if pilot else "play")
+
+
+def _panel_link(study, args: argparse.Namespace) -> dict | None:
+    """The session.json ``recruitment`` record of a panel link's parameters (``--panel-params``), which must
+    name the same participant as ``--participant``; None without them."""
+    import json
+
+    if not getattr(args, "panel_params", None):
+        return None
+    if study.recruitment is None:
+        raise CliError("--panel-params: the study has no [recruitment] table")
+    try:
+        params = json.loads(args.panel_params)
+        if not isinstance(params, dict) or not all(isinstance(v, str) for v in params.values()):
+            raise ValueError("not an object of text values")
+        resolved = study.recruitment.participant(params)
+    except ValueError as exc:
+        raise CliError(f"--panel-params: {exc}") from None
+    if resolved is None or resolved[0] != args.participant:
+        raise CliError("--panel-params: they do not name the participant given with --participant")
+    return resolved[1]
 
 
 def _report(app, command: str) -> int:

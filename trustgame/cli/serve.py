@@ -52,11 +52,13 @@ def run(args: argparse.Namespace) -> int:
         sessions.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CliError(f"cannot create the sessions folder {sessions}: {exc.strerror}") from None
+    allowed = None
     if args.codes:
         from trustgame.study.participants import load_allowed_ids
 
         try:
-            n_codes = len(load_allowed_ids(args.codes))  # a broken list fails now, not in every tab
+            allowed = load_allowed_ids(args.codes)  # a broken list fails now, not in every tab
+            n_codes = len(allowed)
         except ValueError as exc:
             raise CliError(str(exc)) from None
         print(f"trustgame serve: {n_codes} participant code(s) allowed ({args.codes})", file=sys.stderr)
@@ -68,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     if not is_loopback(args.host):
         print(PUBLIC_WARNING.format(host=args.host), file=sys.stderr)
     server = make_server(command, host=args.host, port=args.port, public_url=args.public_url,
-                         max_sessions=args.max_sessions, text=study.texts.ui)
+                         max_sessions=args.max_sessions, text=study.texts.ui, study=study, sessions_root=sessions,
+                         run_mode="pilot" if args.pilot else "real", allowed_ids=allowed)
     print(f"trustgame serve: {server.public_url}  (each tab runs: {command})", file=sys.stderr, flush=True)
     server.serve()
     return 0

@@ -16,16 +16,22 @@ TLS reverse proxy in front (see the README's *Remote participants* section).
 from __future__ import annotations
 
 import asyncio
+import base64
+import binascii
 import ipaddress
+import json
 import logging
 import math
 import os
 import shlex
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from trustgame.study.code_attempts import EXIT_TOO_MANY_WRONG_CODES, MAX_WRONG_CODES, WrongCodeLedger
+from trustgame.study.config import StudyConfig
+from trustgame.study.reader import iter_sessions
 from trustgame.study.ui_text import UIText, default_ui_text
 
 log = logging.getLogger(__name__)
@@ -79,8 +85,27 @@ def client_address(request: Any) -> str:
     return peer
 
 
+def encode_ticket(params: Mapping[str, str]) -> str:
+    """A panel link's URL parameters as one URL path segment: the page's websocket URL carries them to the
+    tab (textual-serve's page script appends only the terminal size to that URL)."""
+    return base64.urlsafe_b64encode(json.dumps(dict(params), sort_keys=True).encode()).decode().rstrip("=")
+
+
+def decode_ticket(ticket: str) -> dict[str, str]:
+    """``ValueError`` for anything :func:`encode_ticket` did not make (a ticket is as untrusted as a URL)."""
+    try:
+        params = json.loads(base64.urlsafe_b64decode(ticket + "=" * (-len(ticket) % 4)))
+    except (ValueError, binascii.Error):
+        raise ValueError("not a link's parameters") from None
+    if not isinstance(params, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in params.items()):
+        raise ValueError("not a link's parameters")
+    return params
+
+
 def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, public_url: str | None = None,
-                max_sessions: int = DEFAULT_MAX_SESSIONS, text: UIText | None = None) -> Any:
+                max_sessions: int = DEFAULT_MAX_SESSIONS, text: UIText | None = None,
+                study: StudyConfig | None = None, sessions_root: Path | None = None, run_mode: str = "real",
+                allowed_ids: frozenset[str] | None = None) -> Any:
     """A textual-serve ``Server`` for ``command`` (one game process per tab) with the study's page.
 
     It refuses tabs beyond ``max_sessions`` running at once: each tab is a Python process (~100 MB RSS
@@ -88,6 +113,11 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
     can simply be reloaded later. An address whose tab closed after too many wrong participant codes
     waits (HTTP 429) out the next delay, and its next tab starts with that count (see
     :mod:`trustgame.study.code_attempts`). ``text``: the study's UI text (default the shipped one).
+
+    With a ``study`` that has ``[recruitment]`` (and its ``sessions_root``), a page opened with the panel's
+    participant parameter starts that participant's game without the entry screen: the page checks the
+    ID (unsafe, not on ``allowed_ids``, or already taken part: a message page instead) and hands the link's
+    parameters to the tab through its websocket URL (``/ws/r/<ticket>``); the tab checks them again.
     """
     import aiohttp_jinja2
     from aiohttp import web
@@ -95,10 +125,41 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
     from textual_serve.server import Server, to_int
 
     wording = text or default_ui_text()
+    panel = study.recruitment if study is not None else None
 
     class StudyServer(Server):
         active = 0
         ledger = WrongCodeLedger()
+
+        async def _make_app(self) -> web.Application:
+            app = await super()._make_app()
+            app.router.add_get("/ws/r/{ticket}", self.handle_websocket, name="panel-websocket")
+            return app
+
+        def panel_participant(self, params: Mapping[str, str]) -> tuple[str, dict[str, Any]] | str | None:
+            """A panel link's (participant ID, recruitment record), or why it can't start (a participant-facing
+            sentence), or None when the page was opened without the panel's parameter (the entry screen)."""
+            if panel is None:
+                return None
+            try:
+                resolved = panel.participant(params)
+            except ValueError:
+                return wording("page.bad_panel_id")
+            if resolved is None:
+                return None
+            participant_id = resolved[0]
+            if allowed_ids is not None and participant_id not in allowed_ids:
+                return wording("entry.not_listed")
+            taken = [] if run_mode != "real" else [s for s in iter_sessions(sessions_root or ".", (run_mode,))
+                     if s.participant_id == participant_id and s.status != "in_progress"]
+            if taken:  # completed, withdrawn or aborted: a real ID takes part once
+                done = taken[-1].status == "completed"
+                message = wording("page.completed" if done else "page.taken_part")
+                handoff = panel.handoff(done, participant_id, taken[-1].raw.get("recruitment") or {})
+                if handoff is not None and handoff.code:
+                    message += " " + wording("end.completion_code", code=handoff.code)
+                return message
+            return resolved
 
         def page_context(self, request: web.Request) -> dict[str, Any]:
             static = f"{self.public_url}{request.app.router['static'].url_for(filename='/')}".rstrip("/") + "/"
@@ -109,7 +170,13 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
                     **{k: wording(f"page.{k}") for k in ("loading", "closed", "reload")}}
 
         async def handle_index(self, request: web.Request) -> web.StreamResponse:
-            return aiohttp_jinja2.render_template("app_index.html", request, self.page_context(request))
+            context = self.page_context(request)
+            link = self.panel_participant(request.query)
+            if isinstance(link, str):
+                return self.message_page(request, 403, link)
+            if link is not None:
+                context["websocket_url"] += f"/r/{encode_ticket(link[1]['params'])}"
+            return aiohttp_jinja2.render_template("app_index.html", request, context)
 
         def message_page(self, request: web.Request, status: int, message: str,
                          headers: dict[str, str] | None = None) -> web.StreamResponse:
@@ -130,6 +197,15 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
                 return self.message_page(request, 429, wording("page.wait", seconds=seconds),
                                          {"Retry-After": seconds})
             tab_command = command
+            if "ticket" in request.match_info:
+                try:
+                    link = self.panel_participant(decode_ticket(request.match_info["ticket"]))
+                except ValueError:
+                    link = wording("page.bad_panel_id")
+                if link is None or isinstance(link, str):
+                    return self.message_page(request, 403, link or wording("page.bad_panel_id"))
+                tab_command += (f" --participant {shlex.quote(link[0])} "
+                                f"--panel-params {shlex.quote(json.dumps(link[1]['params']))}")
             if earlier := self.ledger.count(address, time.monotonic()):
                 tab_command += f" --wrong-codes {earlier}"
             StudyServer.active += 1

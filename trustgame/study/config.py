@@ -27,6 +27,7 @@ from trustgame.engine.config import RATING_MAX, STRATEGIES, ModelConfig, TrustBo
 from trustgame.resources import assets_dir
 from trustgame.study.counterbalance import DESIGNS, orders as design_orders
 from trustgame.study.questionnaires import Instrument, parse_instrument
+from trustgame.study.recruitment import Recruitment, parse_recruitment
 from trustgame.study.ui_text import UIText, check_entries, default_ui_text, flatten, merge
 from trustgame.study.validation import (
     TOML_MAX_BYTES,
@@ -45,7 +46,7 @@ __all__ = ["StudyConfig", "StudyError", "Problem", "load_study", "validate_study
            "PRACTICE_RECOMMENDATIONS", "Exclusions"]
 
 _TOP_KEYS = ("study", "counterbalancing", "model", "timing", "practice", "text", "questionnaires", "sliders",
-             "resume", "ui", "exclusions")
+             "resume", "ui", "exclusions", "recruitment")
 _STUDY_KEYS = ("name", "version", "seed", "description", "missions", "strategies")
 
 # Upper bounds of a study file's own fields (the model's are in trustgame.engine.config); the README lists them.
@@ -177,6 +178,8 @@ class StudyConfig:
     ``"ui"``, ``"practice.recommendation"``): left out of :meth:`to_dict` and the hash again, so such a
     session's rebuilt configuration is the one it stored."""
     exclusions: Exclusions = Exclusions()
+    recruitment: Recruitment | None = None
+    """``[recruitment]``: recruitment-panel links for ``trustgame serve`` (see trustgame.study.recruitment)."""
 
     @functools.cached_property
     def study_hash(self) -> str:
@@ -234,6 +237,7 @@ class StudyConfig:
                 resume=Resume(**d["resume"]), ui=UISettings(**d.get("ui", {"choice_style": "coloured"})),
                 path=Path(d["path"]) if d.get("path") else None, stored_without=absent,
                 exclusions=Exclusions(**d.get("exclusions", {})),
+                recruitment=Recruitment.from_dict(d["recruitment"]) if d.get("recruitment") else None,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise StudyError([Problem("config", f"stored study configuration is incomplete or invalid: {exc}")]) from None
@@ -280,6 +284,7 @@ def _payload(cfg: StudyConfig) -> dict[str, Any]:
         # only when declared: the stored configuration (and hash) of a study without rules stays what
         # earlier versions wrote, so their sessions still resume
         **({"exclusions": cfg.exclusions.to_dict()} if cfg.exclusions != Exclusions() else {}),
+        **({"recruitment": cfg.recruitment.to_dict()} if cfg.recruitment is not None else {}),
     }
     for name in cfg.stored_without:  # what an older session never stored stays out (see stored_without)
         *parents, key = name.split(".")
@@ -611,6 +616,8 @@ def _parse(data: dict[str, Any], base_dir: Path, path: Path | None) -> tuple[Stu
         c.add("exclusions.max_failed_checks", "the study's questionnaires have no attention check (an item with "
                                               "check = {expected = N}), so no participant can fail one")
 
+    recruitment = parse_recruitment(c, c.table(data, "recruitment", required=False))
+
     if not c.ok:
         return None, c.problems
     assert isinstance(version, str) and model is not None  # c.ok: each was given and valid
@@ -622,6 +629,7 @@ def _parse(data: dict[str, Any], base_dir: Path, path: Path | None) -> tuple[Stu
         texts=Texts(texts["consent"], tuple(bodies), texts["break"], texts["end"], sources, ui=ui_text),
         questionnaires=tuple(instruments), trust_slider=trust_slider, preference_slider=preference_slider,
         resume=resume, ui=ui, path=path.resolve() if path else None, exclusions=exclusions,
+        recruitment=recruitment,
     )
     return cfg, []
 

@@ -83,8 +83,11 @@ class Protocol:
     @classmethod
     def start(cls, study: StudyConfig, sessions_root: Path | str, participant_id: str, run_mode: str,
               order: int | None = None, *, clock: Callable[[], float] = time.monotonic,
-              simulated: Mapping[str, Any] | None = None) -> Protocol:
+              simulated: Mapping[str, Any] | None = None, recruitment: Mapping[str, Any] | None = None) -> Protocol:
         """Start a new session, or resume this participant's in-progress one (same run mode).
+
+        ``recruitment``: the panel link's record for a new session's session.json
+        (``Recruitment.participant``); a resumed session keeps the one it started with.
 
         ``simulated`` (run mode sim only) is the simulated participant's true traits, recorded in a new
         session's session.json (``simdriver.participant_record``). Raises ``ValueError`` (bad ID, run
@@ -105,6 +108,8 @@ class Protocol:
             extra: dict[str, Any] = {"missions": missions, "environment": environment.detect()}
             if simulated is not None:
                 extra["simulated_participant"] = dict(simulated)
+            if recruitment is not None:
+                extra["recruitment"] = dict(recruitment)
             recorder = assignment.new_session(root, run_mode, participant_id, study, order, extra)
             proto = cls(study, recorder, lock, clock=clock)
             proto.recorder.append_event("start", order_index=proto.order_index,
@@ -458,7 +463,10 @@ class Protocol:
     def _end(self, completed: bool) -> steps.End:
         code = schema.participant_code(self.recorder.session_id)
         text = self.study.texts.end if completed else self.study.texts.ui("end.withdrawn")
-        self._step = steps.End(participant_code=code, completed=completed, text=text)
+        record = self.recorder.info.get("recruitment")
+        handoff = (self.study.recruitment.handoff(completed, self.recorder.participant_id, record)
+                   if self.study.recruitment is not None and isinstance(record, Mapping) else None)
+        self._step = steps.End(participant_code=code, completed=completed, text=text, handoff=handoff)
         return self._step
 
     def _at_step(self) -> list[Any]:

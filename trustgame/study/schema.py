@@ -342,6 +342,9 @@ SESSION_KEYS: dict[str, str] = {
     "completed_utc": "When the session was completed (ISO 8601 UTC; status completed)",
     "withdrawn_utc": "When the participant withdrew (ISO 8601 UTC; status withdrawn)",
     "aborted_utc": "When an interrupted session was closed unresumed (ISO 8601 UTC; status aborted)",
+    "recruitment": ("Only for a session started from a recruitment-panel link (trustgame serve, [recruitment] of "
+                    "the study file): panel (prolific | sona | custom) and params, the link's URL parameters "
+                    "kept (the panel's participant ID and those listed in keep)"),
     "simulated_participant": ("Run mode sim only: the simulated participant's true traits — wh (health weight), "
                               "trust_params (alpha0, beta0, ws, wf), cluster, kappa (own rationality; null = the "
                               "agent's κ), index and seed (trustgame.study.simdriver.participant_record)"),

@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from trustgame.study.recruitment import Handoff
+
 Choice = Literal[0, 1]
 """1 = use the armored robot, 0 = go without it (data contract)."""
 
@@ -172,6 +174,8 @@ class End:
     participant_code: str
     completed: bool
     text: str
+    handoff: Handoff | None = None
+    """The way back to a recruitment panel (completion code, URL), for a session that came from one."""
 
 
 Step = Consent | Instructions | Preference | InitialTrust | Site | Outcome | TrustRating | Questionnaire | Break | End

@@ -559,12 +559,14 @@ class TrustGameApp(App[None]):
 def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
              participant_id: str | None = None, run_mode: str = "real", mode: UIMode = UIMode(),
              order: int | None = None, allowed_ids: frozenset[str] | None = None,
-             simulated: Any = None, wrong_codes: int = 0) -> TrustGameApp:
+             simulated: Any = None, wrong_codes: int = 0,
+             recruitment: dict[str, Any] | None = None) -> TrustGameApp:
     """Build the App the way the CLI and the tests do.
 
     With ``participant_id`` (and no protocol) the session is started or resumed here, so a bad ID or a
     broken study fails before the terminal switches into full-screen mode. ``simulated``: a simulated
-    participant's traits for a new sim session's session.json (the autoplay bot).
+    participant's traits for a new sim session's session.json (the autoplay bot); ``recruitment``, a panel
+    link's record for a new session's session.json.
     """
     mode = mode.for_run_mode(protocol.run_mode if protocol is not None else run_mode)  # before anything is written
     if protocol is None and participant_id is not None:
@@ -576,6 +578,7 @@ def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_ro
             raise ValueError(problem)
         if study is None or sessions_root is None:
             raise ValueError("make_app needs study= and sessions_root= with a participant_id")
-        protocol = Protocol.start(study, sessions_root, participant_id, run_mode, order=order, simulated=simulated)
+        protocol = Protocol.start(study, sessions_root, participant_id, run_mode, order=order, simulated=simulated,
+                                  recruitment=recruitment)
     return TrustGameApp(protocol, study=study, sessions_root=sessions_root, run_mode=run_mode, mode=mode,
                         allowed_ids=allowed_ids, wrong_codes=wrong_codes)

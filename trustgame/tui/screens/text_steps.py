@@ -194,7 +194,20 @@ class EndScreen(StepScreen):
         with VerticalScroll(id="body", classes="text-page"):
             yield Markdown(self.step.text, id="end-text")
             yield Label(self.t("end.code", code=self.step.participant_code), id="participant-code", classes="code")
+            handoff = self.step.handoff
+            if handoff is not None and handoff.code:
+                yield Label(self.t("end.completion_code", code=handoff.code), id="completion-code", classes="code")
+            if handoff is not None and handoff.url:
+                yield Markdown(self.t("end.completion_link", url=handoff.url), id="completion-link")
+            if handoff is not None and handoff.redirect_s is not None and self.app.is_web:
+                yield Label(self.t("end.redirecting", seconds=self.t.amount(handoff.redirect_s)), id="redirecting")
             yield Label(self.closing_hint(), id="end-hint")
+
+    def on_mount(self) -> None:
+        handoff = self.step.handoff
+        # in a browser only: a terminal's open_url would open a browser on the server
+        if handoff is not None and handoff.redirect_s is not None and self.app.is_web:
+            self.set_timer(handoff.redirect_s, lambda: self.app.open_url(handoff.url, new_tab=False))
 
     def closing_hint(self) -> str:
         if self.mode.locked:

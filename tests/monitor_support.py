@@ -67,7 +67,7 @@ class Ticker:
 
 
 def driver(study, seed: int = 7) -> SimulatedDriver:
-    return SimulatedDriver(study.model, sample_participants(1, seed=seed)[0], seed=seed)
+    return SimulatedDriver(study.model, sample_participants(1, seed=seed, population=studies.reference_population())[0], seed=seed)
 
 
 def play(proto: Protocol, drv: SimulatedDriver, stop: Callable[[steps.Step], bool]) -> Protocol:

@@ -52,3 +52,12 @@ def study_file_with(folder: Path, settings: dict[str, str], n_sites: int = 3, th
             lines[at] = f"{key} = {value}"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
+
+
+def reference_population(**overrides):
+    """The model-check population (``assets/populations/reference.toml``, MODEL.md §9), with the command
+    line's overrides (``human_wh``, ``human_wh_dist``, ``human_kappa``)."""
+    from trustgame.resources import assets_dir
+    from trustgame.study.populations import resolve_population
+
+    return resolve_population(assets_dir() / "populations" / "reference.toml", **overrides)

@@ -7,11 +7,19 @@ import pandas as pd
 import pytest
 
 from test_analysis_rm_anova import REF
-from trustgame.analysis.power import detects_adaptive_effect, detects_adaptive_effect_many, power_curve, replicate_seeds
+from trustgame.analysis.power import (
+    detects_adaptive_effect,
+    detects_adaptive_effect_many,
+    measure_table,
+    power_curve,
+    replicate_seeds,
+)
 from trustgame.analysis.rm_anova import rm_anova
 from trustgame.cli import main
 from trustgame.engine.batch import simulate_study_batch
 from trustgame.engine.config import STRATEGIES, ModelConfig
+from trustgame.study.config import load_study
+from trustgame.study.populations import load_population, study_instruments
 
 
 def test_detection_rule_needs_omnibus_and_both_post_hocs_in_the_right_direction():
@@ -47,16 +55,19 @@ def test_vectorised_detection_decides_like_rm_anova_study_by_study():
 def test_power_curve_counts_detections_of_the_simulated_studies():
     calls = []
     cfg = ModelConfig()
-    res = power_curve(cfg, [4, 8], 3, seed=5, progress=lambda d, t, n: calls.append((d, t, n)))
+    res = power_curve(cfg, [4, 8], 3, seed=5, progress=lambda d, t, n: calls.append((d, t, n)))  # the defaults
     assert calls == [(1, 6, 4), (2, 6, 4), (3, 6, 4), (4, 6, 8), (5, 6, 8), (6, 6, 8)]  # after each chunk
     t = res.table
     assert list(t.columns[:5]) == ["n", "measure", "detected", "reps", "power"]
-    assert len(t) == 2 * 4 and set(t["measure"]) == {"agreements", "mean_trust_01", "end_trust_01", "muir"}
-    # recompute n = 8 by hand: same seeds, same simulator, same rule
+    assert len(t) == 2 * 5 and set(t["measure"]) == {"agreements", "mean_trust_01", "end_trust_01", "muir", "reliance"}
+    assert res.settings["population"] == "default"
+    # recompute n = 8 by hand: same seeds, same simulator (the calibrated population, the default study's
+    # questionnaires), same rule
     seeds = replicate_seeds(5, 8, 3)
-    for m in ("agreements", "muir"):
-        hits = sum(detects_adaptive_effect(rm_anova(getattr(simulate_study_batch(cfg, 8, seed=s), m), STRATEGIES))
-                   for s in seeds)
+    population, instruments = load_population().population, study_instruments(load_study())
+    for m in ("agreements", "muir", "reliance"):
+        hits = sum(detects_adaptive_effect(rm_anova(measure_table(simulate_study_batch(
+            cfg, 8, seed=s, population=population, questionnaires=instruments), m), STRATEGIES)) for s in seeds)
         row = t[(t["n"] == 8) & (t["measure"] == m)].iloc[0]
         assert row["detected"] == hits and row["power"] == pytest.approx(hits / 3)
     again = power_curve(cfg, [4, 8], 3, seed=5)
@@ -77,11 +88,17 @@ def test_replicates_in_one_batch_equal_each_study_alone():
     from trustgame.engine.batch import simulate_study_replicates
 
     cfg = ModelConfig(n_sites=12, threats=7)
-    together = simulate_study_replicates(cfg, 4, [3, 11, 12], human_wh_dist="beta:2,2")
+    population, instruments = load_population().population, study_instruments(load_study())
+    together = simulate_study_replicates(cfg, 4, [3, 11, 12], population=population, questionnaires=instruments)
     for s, res in zip([3, 11, 12], together, strict=True):
-        alone = simulate_study_batch(cfg, 4, seed=s, human_wh_dist="beta:2,2")
+        alone = simulate_study_batch(cfg, 4, seed=s, population=population, questionnaires=instruments)
+        assert set(alone.questionnaires) == {"muir_trust", "reliance_intentions"}
         for name, value in vars(alone).items():
-            assert np.array_equal(value, getattr(res, name)), (s, name)
+            if name == "questionnaires":
+                for inst, scores in value.items():
+                    assert np.array_equal(scores, res.questionnaires[inst]), (s, inst)
+            else:
+                assert np.array_equal(value, getattr(res, name)), (s, name)
 
 
 def test_power_rejects_bad_sizes():
@@ -99,7 +116,7 @@ def test_power_cli_writes_table_and_curve(tmp_path, capsys):
     table = pd.read_csv(out / "power.csv")
     assert sorted(set(table["n"])) == [4, 6] and table["power"].between(0, 1).all()
     assert (out / "power_curve.png").read_bytes()[:4] == b"\x89PNG"
-    assert "beta:2,2" in (out / "power.md").read_text(encoding="utf-8")
+    assert "w_h ~ Beta(2, 2)" in (out / "power.md").read_text(encoding="utf-8")  # the population, overridden
 
 
 def test_power_cli_bad_distribution_is_one_line(tmp_path, capsys):

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from studies import tiny_study_file
+from studies import reference_population, tiny_study_file
 from trustgame.cli import main
 from trustgame.engine import Participant
 from trustgame.resources import assets_dir
@@ -115,8 +115,12 @@ def _questionnaire(*items: steps.QuestionItem) -> steps.Questionnaire:
 def _driver(rate: float = 0.0) -> SimulatedDriver:
     from trustgame.engine.config import ModelConfig
 
-    return SimulatedDriver(ModelConfig(), Participant(index=0, wh=0.9, trust_params=(20.0, 20.0, 5.0, 5.0), cluster="test"), 7,
-                           check_failure_rate=rate)
+    driver = SimulatedDriver(ModelConfig(), Participant(index=0, wh=0.9, trust_params=(20.0, 20.0, 5.0, 5.0),
+                                                        cluster="test"), 7, check_failure_rate=rate)
+    header = steps.MissionHeader(mission=1, n_missions=3)
+    driver.respond(steps.Preference(header=header, prompt="", left_label="", right_label="", step=2))
+    driver.respond(steps.InitialTrust(header=header, prompt="", left_label="", right_label="", step=2))
+    return driver  # in the mission, as a questionnaire always is
 
 
 def test_the_simulated_participant_turns_reverse_items_round_and_answers_checks():
@@ -204,7 +208,7 @@ def test_sessions_of_schema_version_1_still_read_verify_and_resume_with_their_he
     from trustgame.study.simdriver import play_through
 
     study = load_study(tiny_study_file(tmp_path, n_sites=2))
-    person = sample_participants(1, seed=1)[0]
+    person = sample_participants(1, seed=1, population=reference_population())[0]
     proto = Protocol.start(study, tmp_path / "sessions", "old01", "sim", order=0)
     driver = SimulatedDriver(study.model, person, seed=1)
     while not isinstance(proto.step, steps.Break):

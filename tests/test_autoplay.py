@@ -51,7 +51,7 @@ def small_study():
 
 
 def person(index: int = 0):
-    return sample_participants(index + 1, seed=SEED, human_wh_dist="beta:2,2")[index]
+    return sample_participants(index + 1, seed=SEED, population=studies.reference_population(human_wh_dist="beta:2,2"))[index]
 
 
 def rows(session_dir: Path, name: str, cols: tuple[str, ...]) -> list[tuple[str, ...]]:

@@ -34,7 +34,8 @@ def test_simulate_writes_contract_folders_and_prints_a_summary(tmp_path, capsys)
         assert info["status"] == "completed" and info["run_mode"] == "sim"
         orders.append((info["participant_id"], info["order_index"]))
         who = info["simulated_participant"]  # the truth an analysis can compare the agent's estimate with
-        assert who["wh"] == 0.7 and who["seed"] == 5 and len(who["trust_params"]) == 4 and who["kappa"] is None
+        assert who["wh"] == 0.7 and who["seed"] == 5 and len(who["trust_params"]) == 4 and who["kappa"] > 0
+        assert who["population"] == "default"  # the calibrated population, its weights fixed by --human-wh
         assert "simulated_participant" in schema.SESSION_KEYS  # documented in the codebook
         for name, cols in schema.CSV_FILES.items():
             with open(f / name, newline="") as fh:
@@ -52,6 +53,7 @@ def test_simulate_writes_contract_folders_and_prints_a_summary(tmp_path, capsys)
     (["simulate", "--human-wh", "1.5", "--participants", "1"], "human-wh: must be a weight in [0, 1]"),
     (["simulate", "--human-wh-dist", "normal:1", "--participants", "1"], "human-wh-dist"),
     (["simulate", "--study", "/nonexistent.toml"], "study file not found"),
+    (["simulate", "--population", "/nonexistent.toml"], "population file not found"),
     (["bench", "--only", "nope"], "unknown figure"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys, tmp_path, monkeypatch):

@@ -55,7 +55,7 @@ def world(tmp_path_factory) -> dict[str, str]:
     study = studies.tiny_study(2, threats=1)
     proto = Protocol.start(study, sessions, "P01", "sim", order=0)
     try:
-        play_through(proto, SimulatedDriver(study.model, sample_participants(1, seed=1)[0], seed=1))
+        play_through(proto, SimulatedDriver(study.model, sample_participants(1, seed=1, population=studies.reference_population())[0], seed=1))
     finally:
         proto.close()
     damaged = sessions / "sim" / "20260101T000000Z_P02_abcdef"

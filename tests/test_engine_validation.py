@@ -2,10 +2,11 @@
 
 import pytest
 
+from studies import reference_population
 from trustgame.engine import ModelConfig, make_agent, sample_participants
 from trustgame.engine.config import TrustBounds
-from trustgame.engine.human import parse_wh_dist
 from trustgame.engine.irl import weight_grid
+from trustgame.engine.population import parse_wh_dist, with_overrides
 
 
 @pytest.mark.parametrize("changes, name", [
@@ -32,9 +33,11 @@ def test_other_errors():
     with pytest.raises(ValueError, match=r"^grid_size:"):
         weight_grid(1)
     with pytest.raises(ValueError, match=r"^participants:"):
-        sample_participants(0, seed=1)
+        sample_participants(0, seed=1, population=reference_population())
     with pytest.raises(ValueError, match=r"^human-wh:"):
-        sample_participants(2, seed=1, human_wh=1.5)
+        with_overrides(reference_population(), human_wh=1.5)
+    with pytest.raises(ValueError, match=r"^human-kappa:"):
+        with_overrides(reference_population(), human_kappa=0.0)
     with pytest.raises(ValueError, match=r"^human-wh-dist:"):
         parse_wh_dist("normal:0,1")
     with pytest.raises(ValueError, match=r"^strategy:"):

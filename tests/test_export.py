@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from studies import tiny_study_file
+from studies import reference_population, tiny_study_file
 from trustgame.cli import main
 from trustgame.export.psychds import DATAFILE_RE, OFFICIAL_KEYWORDS, keyword_value, unique_labels
 from trustgame.export.wide import NAME_RE
@@ -48,7 +48,7 @@ def sessions(tmp_path_factory) -> Path:
                  "--check-failure-rate", "0.3", "--jobs", "1"]) == 0
     config = load_study(study)
     proto = Protocol.start(config, root, "late_1", "sim", order=0)  # an incomplete session
-    driver = SimulatedDriver(config.model, sample_participants(1, seed=9)[0], seed=9)
+    driver = SimulatedDriver(config.model, sample_participants(1, seed=9, population=reference_population())[0], seed=9)
     for _ in range(12):
         proto.answer(driver.respond(proto.step))
     proto.suspend("test")

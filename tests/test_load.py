@@ -21,7 +21,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from studies import tiny_study_file
+from studies import reference_population, tiny_study_file
 
 N = 8
 
@@ -39,7 +39,7 @@ def play_one(root: str, study_path: str | None, participant_id: str, index: int,
     from trustgame.study.simdriver import SimulatedDriver, play_through
 
     study = load_study(study_path)
-    person = sample_participants(index + 1, seed=7)[index]
+    person = sample_participants(index + 1, seed=7, population=reference_population())[index]
     t0 = time.monotonic()
     proto = Protocol.start(study, Path(root), participant_id, "real")
     if barrier is not None:

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from scripted import play, read_rows, tiny_study
+from studies import reference_population
 from trustgame.study import schema, steps
 from trustgame.study.participants import SessionLocked
 from trustgame.study.protocol import Protocol
@@ -297,7 +298,7 @@ def test_simulated_driver_plays_a_whole_session(tmp_path):
     from trustgame.engine import sample_participants
 
     study = tiny_study(6)
-    person = sample_participants(1, seed=4, human_wh=0.9)[0]
+    person = sample_participants(1, seed=4, population=reference_population())[0]
     proto = Protocol.start(study, tmp_path, "S1", "sim", order=5)
     end = play_through(proto, SimulatedDriver(study.model, person, seed=4))
     assert end.completed

@@ -25,7 +25,7 @@ def tiny_study():
 
 
 def _driver(study) -> SimulatedDriver:
-    return SimulatedDriver(study.model, sample_participants(1, seed=7)[0], seed=7)
+    return SimulatedDriver(study.model, sample_participants(1, seed=7, population=studies.reference_population())[0], seed=7)
 
 
 def play_until(proto: Protocol, driver: SimulatedDriver, stop) -> None:

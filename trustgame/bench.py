@@ -61,8 +61,17 @@ def mission_ms(quick: bool) -> float:
     """One 40-site mission, single participant, with every model (fit, IRL, planner, simulated human)."""
     cfg = ModelConfig()
     mission = generate_mission(cfg, 1, 1)
-    person = sample_participants(1, seed=1, human_wh=0.9)[0]
-    return _median_ms(lambda: simulate_single(cfg, "adaptive_learner", mission, person, seed=1), 3 if quick else 15)
+    population = _population()
+    person = sample_participants(1, seed=1, population=population)[0]
+    return _median_ms(lambda: simulate_single(cfg, population, "adaptive_learner", mission, person, seed=1),
+                      3 if quick else 15)
+
+
+def _population():
+    """The shipped calibrated population: what ``simulate`` and ``power`` run by default."""
+    from trustgame.study.populations import load_population
+
+    return load_population().population
 
 
 @register("batch_missions_per_s")
@@ -74,11 +83,12 @@ def batch_missions_per_s(quick: bool) -> float:
     the work one core does.
     """
     n = 100 if quick else 1000
-    simulate_study_batch(ModelConfig(), 2, seed=2, human_wh=0.9)
+    population = _population()
+    simulate_study_batch(ModelConfig(), 2, seed=2, population=population)
     best = math.inf
     for _ in range(3):
         t = time.process_time()
-        simulate_study_batch(ModelConfig(), n, seed=1, human_wh=0.9)
+        simulate_study_batch(ModelConfig(), n, seed=1, population=population)
         best = min(best, time.process_time() - t)
     return 3 * n / best
 
@@ -143,7 +153,7 @@ def _answer_times_ms() -> list[float]:
     from trustgame.study.simdriver import SimulatedDriver
 
     study = load_study()
-    person = sample_participants(1, seed=1, human_wh=0.9)[0]
+    person = sample_participants(1, seed=1, population=_population())[0]
     times = []
     with tempfile.TemporaryDirectory(prefix="trustgame-bench-") as tmp:
         proto = Protocol.start(study, tmp, "bench01", "sim", order=0)

@@ -31,7 +31,7 @@ root.mkdir(parents=True)
 study = studies.tiny_study(3, threats=1)
 
 def driver(seed):
-    return SimulatedDriver(study.model, sample_participants(1, seed=seed, human_wh=0.3 + 0.1 * (seed % 6))[0], seed=seed)
+    return SimulatedDriver(study.model, sample_participants(1, seed=seed, population=studies.reference_population(human_wh=0.3 + 0.1 * (seed % 6)))[0], seed=seed)
 
 def complete(pid, mode, seed, order=None):
     p = Protocol.start(study, root, pid, mode, order=order)

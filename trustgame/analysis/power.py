@@ -15,13 +15,18 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from trustgame.analysis.measures import MEASURE_BY_KEY, STRATEGY_LABELS
+from trustgame.analysis.measures import MEASURE_BY_KEY, MUIR_INSTRUMENT, RELIANCE_INSTRUMENT, STRATEGY_LABELS
 from trustgame.analysis.rm_anova import RMAnovaResult
+from trustgame.engine.batch import Instruments, StudyBatchResult
 from trustgame.engine.config import STRATEGIES, ModelConfig
+from trustgame.engine.population import Population
 from trustgame.parallel import ordered_map
 
-POWER_MEASURES: tuple[str, ...] = ("agreements", "mean_trust_01", "end_trust_01", "muir")
-"""Measures of :class:`trustgame.engine.batch.StudyBatchResult` whose AL effect the power analysis tracks."""
+POWER_MEASURES: tuple[str, ...] = ("agreements", "mean_trust_01", "end_trust_01", "muir", "reliance")
+"""Measures whose AL effect the power analysis tracks: fields of :class:`trustgame.engine.batch.StudyBatchResult`
+or, for the questionnaires, the analysis's measure names (:data:`QUESTIONNAIRE_MEASURES`)."""
+QUESTIONNAIRE_MEASURES = {"muir": MUIR_INSTRUMENT, "reliance": RELIANCE_INSTRUMENT}
+"""The analysis's questionnaire measures and the instrument whose scale score each is."""
 ALPHA = 0.05
 ADAPTIVE = "adaptive_learner"
 
@@ -108,16 +113,27 @@ ROWS_PER_TASK = 2400
 few enough that a task takes a second or two (progress, and fair sharing between workers)."""
 
 
+def measure_table(study: StudyBatchResult, measure: str) -> np.ndarray:
+    """A simulated study's (participants, 3) table of one measure (a questionnaire's by its instrument)."""
+    if measure in QUESTIONNAIRE_MEASURES:
+        instrument = QUESTIONNAIRE_MEASURES[measure]
+        if instrument not in study.questionnaires:
+            raise ValueError(f"{measure}: the study asks no questionnaire {instrument!r}")
+        return np.asarray(study.questionnaires[instrument], dtype=float)
+    return np.asarray(getattr(study, measure), dtype=float)
+
+
 def _replicates(task: tuple) -> list[tuple[tuple[bool, ...], tuple[float, ...]]]:
     """Simulate and analyse a chunk of study replicates: per replicate (detected?, AL − others) per measure."""
     from trustgame.engine.batch import simulate_study_replicates
 
-    config, n, seeds, human_wh_dist, prior, measures = task
-    studies = simulate_study_replicates(config, n, seeds, human_wh_dist=human_wh_dist, prior=prior)
+    config, n, seeds, population, instruments, prior, measures = task
+    studies = simulate_study_replicates(config, n, seeds, population=population, questionnaires=instruments,
+                                        prior=prior)
     al = STRATEGIES.index(ADAPTIVE)
     detected, effect = [], []
     for m in measures:
-        y = np.stack([np.asarray(getattr(study, m), dtype=float) for study in studies])
+        y = np.stack([measure_table(study, m) for study in studies])
         detected.append(detects_adaptive_effect_many(y))
         others = np.delete(y, al, axis=2).mean(axis=2)
         effect.append([float((yy[:, al] - oo).mean()) for yy, oo in zip(y, others, strict=True)])
@@ -125,13 +141,14 @@ def _replicates(task: tuple) -> list[tuple[tuple[bool, ...], tuple[float, ...]]]
 
 
 def power_curve(config: ModelConfig, sizes: Sequence[int], reps: int, *, seed: int = 0,
-                human_wh_dist: str | None = None, prior: str = "uniform",
-                measures: Sequence[str] = POWER_MEASURES,
+                population: Population | None = None, instruments: Instruments | None = None,
+                prior: str = "uniform", measures: Sequence[str] = POWER_MEASURES,
                 progress: Callable[[int, int, int], None] | None = None, jobs: int = 1) -> PowerResult:
     """Simulate ``reps`` studies at each sample size on ``jobs`` processes; ``progress(done, total, n)`` after
     each chunk of studies.
 
-    Every replicate has its own seed (``replicate_seeds``) and simulated rows never interact, so the result
+    ``population`` defaults to the shipped calibrated one and ``instruments`` to the default study's
+    questionnaires. Every replicate has its own seed (``replicate_seeds``) and simulated rows never interact, so the result
     does not depend on ``jobs`` or on how replicates are chunked. Only counts and one effect per replicate
     and measure are kept: memory does not grow with the simulated studies.
     """
@@ -143,11 +160,21 @@ def power_curve(config: ModelConfig, sizes: Sequence[int], reps: int, *, seed: i
     if jobs < 1:
         raise ValueError("--jobs: must be ≥ 1")
     measures = tuple(measures)
+    if population is None:
+        from trustgame.study.populations import load_population
+
+        population = load_population().population
+    if instruments is None:
+        from trustgame.study.config import load_study
+        from trustgame.study.populations import study_instruments
+
+        instruments = study_instruments(load_study())
     tasks = []
     for n in sizes:
         seeds = replicate_seeds(seed, n, reps)
         chunk = max(1, min(ROWS_PER_TASK // (3 * n), math.ceil(reps / (4 * jobs))))  # ≥ 4 tasks per worker
-        tasks += [(config, n, seeds[i:i + chunk], human_wh_dist, prior, measures) for i in range(0, reps, chunk)]
+        tasks += [(config, n, seeds[i:i + chunk], population, instruments, prior, measures)
+                  for i in range(0, reps, chunk)]
     hits = {(n, m): 0 for n in sizes for m in measures}
     effect: dict[tuple[int, str], list[float]] = {(n, m): [] for n in sizes for m in measures}
     total, done = len(sizes) * reps, 0
@@ -167,7 +194,8 @@ def power_curve(config: ModelConfig, sizes: Sequence[int], reps: int, *, seed: i
             pw = hits[n, m] / reps
             rows.append({"n": n, "measure": m, "detected": hits[n, m], "reps": reps, "power": pw,
                          "se": math.sqrt(pw * (1 - pw) / reps), "mean_al_minus_others": float(np.mean(effect[n, m]))})
-    settings = {"seed": seed, "human_wh_dist": human_wh_dist or "population default", "prior": prior, "alpha": ALPHA}
+    settings = {"seed": seed, "population": population.name, "human_wh": population.health_weight.describe(),
+                "prior": prior, "alpha": ALPHA}
     return PowerResult(pd.DataFrame(rows), sizes, reps, settings)
 
 

@@ -96,3 +96,29 @@ def user_errors() -> Iterator[None]:
         raise CliError(str(exc)) from None
     except StorageError as exc:
         raise CliError(str(exc)) from None
+
+
+def add_population_arg(p: argparse.ArgumentParser) -> None:
+    """``--population FILE``: who the simulated participants are (default: the calibrated population)."""
+    p.add_argument("--population", metavar="FILE", type=Path, default=None,
+                   help="population file of the simulated participants (default: assets/populations/default.toml, "
+                        "calibrated to the human studies)")
+
+
+def load_population_arg(args: argparse.Namespace):
+    """The population named by ``--population`` (or the default) with the command's model-check overrides
+    (``--human-wh``, ``--human-wh-dist``, ``--human-kappa`` where the command has them)."""
+    from trustgame.study.populations import resolve_population
+    from trustgame.study.validation import StudyError
+
+    path = getattr(args, "population", None)
+    if path is not None and not Path(path).is_file():
+        raise CliError(f"population file not found: {path}")
+    try:
+        return resolve_population(path, human_wh=getattr(args, "human_wh", None),
+                                  human_wh_dist=getattr(args, "human_wh_dist", None),
+                                  human_kappa=getattr(args, "human_kappa", None))
+    except StudyError as exc:
+        raise CliError(f"invalid population:\n{exc}") from None
+    except ValueError as exc:
+        raise CliError(str(exc)) from None

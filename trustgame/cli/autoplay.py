@@ -24,7 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_sessions_dir(p, "the sessions folder to write to", old=("--out",))
     p.add_argument("--jobs", type=int, default=1, metavar="J", help="participants played in parallel processes (default 1)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default 0.9)")
+    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default: drawn from the population)")
     g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
     add_check_failure_rate(p)
     p.add_argument("--input", choices=("mixed", "keyboard", "mouse"), default="mixed",
@@ -60,14 +60,14 @@ def run(args: argparse.Namespace) -> int:
     seed, todo = _people(args)
     study = load_study_arg(args, time_scale=args.time_scale)
 
+    from trustgame.cli._common import load_population_arg
     from trustgame.cli.simulate import mission_rows, summary_table
     from trustgame.engine import sample_participants
     from trustgame.study.printable import printable
     from trustgame.study.reader import iter_sessions
     from trustgame.tui.autoplay import AutoplayTask
 
-    people = sample_participants(max(i for _, i in todo) + 1, seed=seed, human_wh=args.human_wh,
-                                 human_wh_dist=args.human_wh_dist)
+    people = sample_participants(max(i for _, i in todo) + 1, seed=seed, population=load_population_arg(args))
     root = args.sessions_dir
     completed = {s.participant_id: s.path for s in iter_sessions(root, ("sim",)) if s.status == "completed"}
     tasks, done_dirs = [], []

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from trustgame.cli._common import add_population_arg, load_population_arg
 from trustgame.cli._progress import Progress, jobs, jobs_argument
 
 HELP = "Simulated power: chance of detecting AL > NL, NAL per measure at each sample size (table + PNG curve)."
@@ -26,7 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="sample sizes to simulate (default: 6,12,24,36)")
     parser.add_argument("--reps", type=int, default=100, help="simulated studies per sample size (default: 100)")
     parser.add_argument("--human-wh-dist", default=None, metavar="DIST",
-                        help="true health weights of simulated participants: beta:A,B or uniform:LO,HI")
+                        help="true health weights of simulated participants: beta:A,B or uniform:LO,HI "
+                             "(default: the population's)")
+    add_population_arg(parser)
     parser.add_argument("--prior", choices=("uniform", "informed"), default="uniform",
                         help="the agent's prior over the human's weight (default: uniform, as in the AAAI study)")
     parser.add_argument("--seed", type=int, default=0, help="base seed (default: 0)")
@@ -38,20 +41,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from trustgame.analysis.power import power_curve, power_figure, power_markdown
-    from trustgame.engine.human import parse_wh_dist
     from trustgame.study.config import load_study
+    from trustgame.study.populations import study_instruments
 
-    if args.human_wh_dist:
-        parse_wh_dist(args.human_wh_dist)  # ValueError → one-line message before any work
-    config = load_study(args.study).model
+    population = load_population_arg(args)  # a bad file or --human-wh-dist: one message before any work
+    study = load_study(args.study)
+    config = study.model
     work = args.reps * sum(args.participants)  # a study's cost grows with its participants
 
     def progress(done: int, total: int, n: int) -> None:
         bar.advance(done - bar.done, note=f"n = {n}", work=(done - bar.done) * n)
 
     with Progress(len(args.participants) * args.reps, "power", unit="studies", total_work=work) as bar:
-        result = power_curve(config, args.participants, args.reps, seed=args.seed, human_wh_dist=args.human_wh_dist,
-                             prior=args.prior, jobs=jobs(args), progress=progress)
+        result = power_curve(config, args.participants, args.reps, seed=args.seed, population=population,
+                             instruments=study_instruments(study), prior=args.prior, jobs=jobs(args), progress=progress)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.table.to_csv(out / "power.csv", index=False)

@@ -6,7 +6,15 @@ import argparse
 from collections.abc import Callable
 
 from trustgame.cli import CliError
-from trustgame.cli._common import add_check_failure_rate, add_sessions_dir, add_study_args, load_study_arg, user_errors
+from trustgame.cli._common import (
+    add_check_failure_rate,
+    add_population_arg,
+    add_sessions_dir,
+    add_study_args,
+    load_population_arg,
+    load_study_arg,
+    user_errors,
+)
 from trustgame.cli._progress import Progress, jobs, jobs_argument
 
 HELP = "Simulated participants play all three strategies (counterbalanced) and write full session folders (sim)."
@@ -15,10 +23,11 @@ HELP = "Simulated participants play all three strategies (counterbalanced) and w
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--participants", type=int, default=12, metavar="N", help="number of simulated participants")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default 0.9)")
+    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default: drawn from the population)")
     g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
     p.add_argument("--human-kappa", type=float, metavar="K",
-                   help="the simulated participants' own rationality κ (default: the κ the agent assumes)")
+                   help="every simulated participant's own rationality κ (default: drawn from the population)")
+    add_population_arg(p)
     p.add_argument("--seed", type=int, default=1, help="seed of the simulated participants (default 1)")
     add_sessions_dir(p, "the sessions folder to write to", old=("--out",))
     add_check_failure_rate(p)
@@ -34,17 +43,17 @@ def run(args: argparse.Namespace) -> int:
     if args.participants < 1:
         raise CliError(f"--participants: must be ≥ 1 (got {args.participants})")
     study = load_study_arg(args, time_scale=0.0)
-    people = sample_participants(args.participants, seed=args.seed, human_wh=args.human_wh,
-                                 human_wh_dist=args.human_wh_dist, human_kappa=args.human_kappa)
+    population = load_population_arg(args)
+    people = sample_participants(args.participants, seed=args.seed, population=population)
     root = args.sessions_dir
-    tasks = [(study, root, p, args.seed, args.check_failure_rate) for p in people]
+    tasks = [(study, population, root, p, args.seed, args.check_failure_rate) for p in people]
     rows = []
     with Progress(len(people), "simulate", unit="participants") as bar, \
             ordered_map(min(jobs(args), len(tasks))) as pmap:
         for participant_rows in pmap(_play_one, tasks):  # each participant is seeded on its own: any --jobs
             rows.extend(participant_rows)
             bar.advance()
-    print(f"wrote {len(people)} session folders under {root / 'sim'}")
+    print(f"wrote {len(people)} session folders under {root / 'sim'} (population: {population.name})")
     print(summary_table(rows))
     return 0
 
@@ -54,13 +63,14 @@ def _play_one(task) -> list[dict[str, str]]:
     from trustgame.study.protocol import Protocol
     from trustgame.study.simdriver import SimulatedDriver, participant_record, play_through
 
-    study, root, p, seed, check_failure_rate = task
+    study, population, root, p, seed, check_failure_rate = task
     pid = f"sim{seed}_{p.index + 1:04d}"
     with user_errors():
         proto = Protocol.start(study, root, pid, "sim", order=p.index % len(study.orders),
-                               simulated=participant_record(p, seed))
+                               simulated=participant_record(p, seed, population.name))
     try:
-        play_through(proto, SimulatedDriver(study.model, p, seed=seed, check_failure_rate=check_failure_rate))
+        play_through(proto, SimulatedDriver(study.model, p, seed=seed, check_failure_rate=check_failure_rate,
+                                            population=population))
     finally:
         proto.close()
     return mission_rows(proto.session_dir)

@@ -272,6 +272,12 @@ class Agent:
         return float(self._batch.wh_estimate()[0])
 
     @property
+    def posterior(self) -> np.ndarray:
+        """The current posterior over the grid of health weights (a copy)."""
+        post: np.ndarray = self._batch.post[0].copy()
+        return post
+
+    @property
     def theta(self) -> tuple[float, float, float, float]:
         return trust.theta_tuple(self._batch.theta[0])
 

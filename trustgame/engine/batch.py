@@ -16,21 +16,13 @@ import numpy as np
 
 from trustgame.engine.agents import AgentBatch, make_agent
 from trustgame.engine.config import STRATEGIES, ModelConfig, rating_to_unit
-from trustgame.engine.human import (
-    HumanBatch,
-    Participant,
-    SimulatedParticipant,
-    human_uniforms,
-    parse_wh_dist,
-    questionnaire_rng,
-    sample_participants,
-    simulate_questionnaire,
-)
+from trustgame.engine.human import HumanBatch, Participant, SimulatedParticipant, sample_participants
 from trustgame.engine.measures import mean_trust
 from trustgame.engine.mission import Mission, generate_mission
+from trustgame.engine.population import ItemScale, Population
 
-MUIR_ITEMS = 9
-RELIANCE_ITEMS = 6
+Instruments = Sequence[tuple[str, Sequence[ItemScale]]]
+"""The questionnaires a simulated study answers after each mission: (instrument id, its scored items)."""
 
 
 @dataclass
@@ -56,6 +48,7 @@ class MissionRun:
     wf: np.ndarray
     performance: np.ndarray
     final_wh_mean: np.ndarray  # (R,) after the last update
+    final_posterior: np.ndarray  # (R, G) the agent's posterior over w_h after the last update
 
     @property
     def agreements(self) -> np.ndarray:
@@ -89,6 +82,7 @@ def _empty_run(strategies: Sequence[str], missions: Sequence[Mission], n: int) -
         recommendation=z(np.int8), action=z(np.int8), ratings=np.zeros((r, n + 1), int),
         health=np.zeros((r, n + 1)), time_units=np.zeros((r, n + 1)),
         **{f: z() for f in _BELIEF_FIELDS}, performance=z(np.int8), final_wh_mean=np.zeros(r),
+        final_posterior=np.zeros((r, 0)),
     )
 
 
@@ -126,16 +120,17 @@ def run_missions(config: ModelConfig, strategies: Sequence[str], missions: Seque
         for f in _BELIEF_FIELDS:
             getattr(run, f)[:, i] = getattr(b, f)
     run.final_wh_mean[:] = agents.wh_estimate()
+    run.final_posterior = agents.post.copy()
     return run
 
 
-def simulate_single(config: ModelConfig, strategy: str, mission: Mission, participant: Participant,
-                    seed: int) -> MissionRun:
+def simulate_single(config: ModelConfig, population: Population, strategy: str, mission: Mission,
+                    participant: Participant, seed: int) -> MissionRun:
     """One participant, one mission, through the single-participant objects (the Protocol's path)."""
     n = config.n_sites
     run = _empty_run([strategy], [mission], n)
     agent = make_agent(strategy, config)
-    human = SimulatedParticipant(config, participant, seed=seed, position=mission.position)
+    human = SimulatedParticipant(config, population, participant, seed=seed, position=mission.position)
     r = human.initial_rating()
     run.ratings[0, 0] = r
     agent.observe_rating(r)
@@ -155,20 +150,14 @@ def simulate_single(config: ModelConfig, strategy: str, mission: Mission, partic
         for f in _BELIEF_FIELDS:
             getattr(run, f)[0, i] = getattr(belief, f)
     run.final_wh_mean[0] = agent.wh_mean
+    run.final_posterior = agent.posterior[None, :]
     return run
 
 
-def informed_config(config: ModelConfig, human_wh: float | None, human_wh_dist: str | None) -> ModelConfig:
-    """An informed prior: the IRL prior matches the population's w_h and w_r is its mean (HRI 2024 Exp. 1)."""
-    if human_wh_dist:
-        kind, a, b = parse_wh_dist(human_wh_dist)
-        if kind == "uniform":  # moment-matched Beta
-            mean, var = (a + b) / 2, (b - a) ** 2 / 12
-            conc = max(mean * (1 - mean) / max(var, 1e-6) - 1, 2.0)
-            a, b = mean * conc, (1 - mean) * conc
-    else:
-        w = min(max(0.9 if human_wh is None else human_wh, 0.05), 0.95)
-        a, b = 20 * w, 20 * (1 - w)
+def informed_config(config: ModelConfig, population: Population) -> ModelConfig:
+    """An informed prior (HRI 2024, Experiment 1): the learners start from the population's IRL prior and the
+    two non-adaptive strategies use its mean as w_r, as the paper's robots did."""
+    a, b = population.irl_prior()
     return config.with_(irl_prior=(float(a), float(b)), robot_wh=float(a / (a + b)))
 
 
@@ -183,17 +172,17 @@ class StudyBatchResult:
     end_trust_01: np.ndarray
     final_health: np.ndarray
     time_spent: np.ndarray
-    muir: np.ndarray  # simulated questionnaire score, 0..100
-    reliance: np.ndarray  # simulated questionnaire score, 1..7
     final_wh_mean: np.ndarray
+    questionnaires: dict[str, np.ndarray]
+    """Instrument id → (P, 3) scale score: the mean of its scored items' answers."""
 
     def summary(self) -> dict[str, dict[str, float]]:
-        """Mean of each measure per strategy."""
+        """Mean of each measure (and questionnaire score) per strategy."""
         out: dict[str, dict[str, float]] = {}
-        for f in fields(self):
-            v = getattr(self, f.name)
+        tables = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "questionnaires"}
+        for name, v in {**tables, **self.questionnaires}.items():
             if v.ndim == 2:
-                out[f.name] = {s: float(v[:, j].mean()) for j, s in enumerate(STRATEGIES)}
+                out[name] = {s: float(v[:, j].mean()) for j, s in enumerate(STRATEGIES)}
         return out
 
 
@@ -202,80 +191,81 @@ def default_orders() -> list[tuple[str, ...]]:
     return list(itertools.permutations(STRATEGIES))
 
 
-def simulate_study_batch(config: ModelConfig, n_participants: int, *, seed: int, human_wh: float | None = None,
-                         human_wh_dist: str | None = None, prior: str = "uniform",
-                         orders: Sequence[Sequence[str]] | None = None, jitter: float = 0.0,
-                         human_kappa: float | None = None) -> StudyBatchResult:
+def simulate_study_batch(config: ModelConfig, n_participants: int, *, seed: int, population: Population,
+                         questionnaires: Instruments = (), prior: str = "uniform",
+                         orders: Sequence[Sequence[str]] | None = None,
+                         mission_seed: int | None = None) -> StudyBatchResult:
     """Simulate a whole within-subject study: P participants × 3 missions in one lock-step batch.
 
     Participant p gets order ``orders[p % len(orders)]``; the mission at position j is
     ``generate_mission(config, seed, j)`` for everyone, as in a real study with one seed.
     """
-    return simulate_study_replicates(config, n_participants, [seed], human_wh=human_wh, human_wh_dist=human_wh_dist,
-                                     prior=prior, orders=orders, jitter=jitter, human_kappa=human_kappa)[0]
+    return simulate_study_replicates(config, n_participants, [seed], population=population,
+                                     questionnaires=questionnaires, prior=prior, orders=orders,
+                                     mission_seed=mission_seed)[0]
 
 
 def simulate_study_replicates(config: ModelConfig, n_participants: int, seeds: Sequence[int], *,
-                              human_wh: float | None = None, human_wh_dist: str | None = None,
-                              prior: str = "uniform", orders: Sequence[Sequence[str]] | None = None,
-                              jitter: float = 0.0, human_kappa: float | None = None) -> list[StudyBatchResult]:
+                              population: Population, questionnaires: Instruments = (), prior: str = "uniform",
+                              orders: Sequence[Sequence[str]] | None = None,
+                              mission_seed: int | None = None) -> list[StudyBatchResult]:
     """Independent studies, one per seed, advanced in one lock-step batch (what a power analysis needs: a
     study of 6 participants is only 18 rows, too few to amortise a site's array operations).
 
     Rows never interact, so each result equals ``simulate_study_batch(..., seed=s)`` exactly (tested).
+    The missions come from each study's seed, or from ``mission_seed`` for all (a study file's seed, as
+    ``trustgame simulate`` plays it).
     """
     if prior not in ("uniform", "informed"):
         raise ValueError(f"prior: must be 'uniform' or 'informed' (got {prior!r})")
     if prior == "informed":
-        config = informed_config(config, human_wh, human_wh_dist)
+        config = informed_config(config, population)
     orders = [tuple(o) for o in (orders or default_orders())]
     n_pos = len(orders[0])
     studies: list[tuple[int, list[Participant], int]] = []
     rows_strategy: list[str] = []
     rows_mission: list[Mission] = []
-    wh: list[float] = []
-    params: list[tuple[float, float, float, float]] = []
-    uni: list[np.ndarray] = []
-    kappa: list[float | None] = []
+    rows_participant: list[Participant] = []
+    rows_seed: list[int] = []
+    rows_position: list[int] = []
     for seed in seeds:
-        people = sample_participants(n_participants, seed=seed, human_wh=human_wh, human_wh_dist=human_wh_dist,
-                                     jitter=jitter, human_kappa=human_kappa)
-        missions = [generate_mission(config, seed, j + 1) for j in range(n_pos)]
+        people = sample_participants(n_participants, seed=seed, population=population)
+        layout_seed = seed if mission_seed is None else mission_seed
+        missions = [generate_mission(config, layout_seed, j + 1) for j in range(n_pos)]
         studies.append((seed, people, len(rows_strategy)))
         for p in people:
             order = orders[p.index % len(orders)]
             for j, strategy in enumerate(order):
                 rows_strategy.append(strategy)
                 rows_mission.append(missions[j])
-                wh.append(p.wh)
-                params.append(p.trust_params)
-                uni.append(human_uniforms(config.n_sites, seed, p.index, j + 1))
-                kappa.append(p.kappa)
-    humans = HumanBatch(config, wh, np.asarray(params), np.asarray(uni), kappa=kappa)
+                rows_participant.append(p)
+                rows_seed.append(seed)
+                rows_position.append(j + 1)
+    humans = HumanBatch(config, population, rows_participant, rows_seed, rows_position)
     run = run_missions(config, rows_strategy, rows_mission, humans)
     per_row = {"agreements": run.agreements, "mean_trust_01": run.mean_trust_01, "end_trust_01": run.end_trust_01,
                "final_health": run.health[:, -1], "time_spent": run.time_units[:, -1],
                "final_wh_mean": run.final_wh_mean}
+    scores = {instrument: humans.questionnaire(instrument, items).mean(axis=1) for instrument, items in questionnaires}
     column = np.array([STRATEGIES.index(s) for s in rows_strategy])
-    return [_study_result(seed, people, orders, per_row, column, slice(start, start + len(people) * n_pos))
-            for seed, people, start in studies]
+    return [_study_result(people, orders, per_row, scores, column, slice(start, start + len(people) * n_pos))
+            for _, people, start in studies]
 
 
-def _study_result(seed: int, people: list[Participant], orders: Sequence[Sequence[str]], per_row: dict[str, np.ndarray],
-                  column: np.ndarray, rows: slice) -> StudyBatchResult:
-    """One study's (P, 3) tables from its rows of the batch, plus its simulated questionnaires."""
+def _study_result(people: list[Participant], orders: Sequence[Sequence[str]], per_row: dict[str, np.ndarray],
+                  scores: dict[str, np.ndarray], column: np.ndarray, rows: slice) -> StudyBatchResult:
+    """One study's (P, 3) tables from its rows of the batch."""
     n_pos = len(orders[0])
     P, S = len(people), len(STRATEGIES)
     participant = np.arange(rows.stop - rows.start) // n_pos
     cols = column[rows]
-    values = {name: v[rows] for name, v in per_row.items()}
-    q_rng = questionnaire_rng(seed)  # one stream for the whole study
-    values["muir"] = simulate_questionnaire(q_rng, values["end_trust_01"], ["slider"] * MUIR_ITEMS).mean(axis=1)
-    values["reliance"] = simulate_questionnaire(q_rng, values["end_trust_01"], ["likert"] * RELIANCE_ITEMS).mean(axis=1)
-    out = {}
-    for name, v in values.items():
-        table = np.zeros((P, S))
-        table[participant, cols] = v
-        out[name] = table
+
+    def table(v: np.ndarray) -> np.ndarray:
+        out = np.zeros((P, S))
+        out[participant, cols] = v[rows]
+        return out
+
     return StudyBatchResult(human_wh=np.array([p.wh for p in people]),
-                            order_index=np.array([p.index % len(orders) for p in people]), **out)
+                            order_index=np.array([p.index % len(orders) for p in people]),
+                            **{name: table(v) for name, v in per_row.items()},
+                            questionnaires={name: table(v) for name, v in scores.items()})

@@ -1,60 +1,35 @@
 """Simulated participants (MODEL.md §8), batched over rows.
 
-A simulated human has a true health weight w_h and trust parameters (α₀, β₀, w_s, w_f) drawn from the
-fitted parameters of 45 real participants (``data/trust_populations.json``). Its trust is a draw
-t ~ Beta(α_i, β_i), used for the choice (bounded-rationality disuse, §4) and reported as the rating
-(rounded to the slider's step). Performance uses the human's *true* weights and the recommendation.
+A simulated participant is drawn from a :class:`~trustgame.engine.population.Population`: a true health
+weight w_h, its own rationality κ and trust parameters (α₀, β₀, w_s, w_f) of a real person, jittered. At
+each site its trust is a draw t ~ Beta(α₀ + w_s·n_s, β₀ + w_f·n_f), with successes and failures judged by its
+*true* weight; it chooses by the bounded-rationality disuse model with that trust (§4) and rates it on the
+slider with the slider's noise, rounded to the step. After a mission it answers the questionnaires from
+the trust it experienced.
 
-All randomness for one (seed, participant, mission position) comes from uniforms drawn up front, and
-Beta draws use the inverse CDF, so a row behaves identically alone or inside any batch.
+Every random number of a (seed, participant, mission position) is a pure function of those and a counter,
+computed by ``kernels`` (compiled for a batch, interpreted for one participant), so a row behaves
+identically alone or inside any batch and no random generator is constructed per row.
 """
 
 from __future__ import annotations
 
-import json
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
-from importlib import resources
 
 import numpy as np
-from scipy.special import betaincinv
+from scipy.special import betaincinv, ndtri
 
-from trustgame.engine.behavior import q_no_robot
-from trustgame.engine.config import RATING_MAX, ModelConfig, check_weight, unit_to_rating
+from trustgame.engine import kernels
+from trustgame.engine.config import RATING_MAX, ModelConfig
+from trustgame.engine.population import ItemScale, Population
 from trustgame.engine.rewards import performance
 
-_HUMAN_STREAM = 0x48554D41  # "HUMA"
 _POPULATION_STREAM = 0x504F5055  # "POPU"
 _QUESTIONNAIRE_STREAM = 0x51554553  # "QUES"
-
-
-@lru_cache(maxsize=1)
-def trust_population() -> tuple[np.ndarray, tuple[str, ...]]:
-    """(params (45, 4) as α₀, β₀, w_s, w_f; cluster name per participant) from the shipped data file."""
-    text = resources.files("trustgame.engine").joinpath("data/trust_populations.json").read_text("utf-8")
-    data = json.loads(text)
-    rows, names = [], []
-    for cluster, members in data["clusters"].items():
-        for m in members:
-            rows.append((m["alpha0"], m["beta0"], m["ws"], m["wf"]))
-            names.append(cluster)
-    return np.asarray(rows, float), tuple(names)
-
-
-def parse_wh_dist(spec: str) -> tuple[str, float, float]:
-    """Parse ``beta:A,B`` or ``uniform:LO,HI`` (a distribution of true health weights)."""
-    try:
-        kind, args = spec.split(":", 1)
-        a, b = (float(x) for x in args.split(","))
-    except ValueError:
-        raise ValueError(f"human-wh-dist: expected 'beta:A,B' or 'uniform:LO,HI' (got {spec!r})") from None
-    kind = kind.strip().lower()
-    if kind == "beta" and a > 0 and b > 0:
-        return kind, a, b
-    if kind == "uniform" and 0 <= a <= b <= 1:
-        return kind, a, b
-    raise ValueError(f"human-wh-dist: expected 'beta:A,B' with A, B > 0 or 'uniform:LO,HI' within [0, 1] (got {spec!r})")
+_TRAITS = 7
+"""Uniforms per participant: which fit, w_h, four jitter normals, κ."""
 
 
 @dataclass(frozen=True)
@@ -69,68 +44,99 @@ class Participant:
     """The participant's own rationality κ in the disuse model; None → the κ the agent assumes."""
 
 
-def sample_participants(n: int, *, seed: int, human_wh: float | None = None, human_wh_dist: str | None = None,
-                        jitter: float = 0.0, human_kappa: float | None = None) -> list[Participant]:
-    """Participants 0..n−1: trust parameters drawn uniformly among the 45 fitted participants (i.e. a
-    cluster in proportion to its size), optional multiplicative Gaussian jitter floored at 0.1; true w_h
-    fixed (default 0.9, a health-minded human) or drawn from ``human_wh_dist``."""
+def sample_participants(n: int, *, seed: int, population: Population) -> list[Participant]:
+    """Participants 0..n−1 of ``population``: a real person's trust fit (uniformly among the fits, i.e. a
+    cluster in proportion to its size) with log-normal jitter, a true w_h and a κ.
+
+    Each is a fixed transformation of its own uniforms (participant i is the same in a study of any size),
+    so a change of the population's parameters moves every participant smoothly: what the method of
+    simulated moments needs to compare parameter values on common random numbers.
+    """
     if n < 1:
         raise ValueError(f"participants: must be ≥ 1 (got {n!r})")
-    if human_wh is not None and human_wh_dist is not None:
-        raise ValueError("human-wh: give a fixed weight or a distribution, not both")
-    if human_kappa is not None and not human_kappa >= 0:
-        raise ValueError(f"human-kappa: must be ≥ 0 (got {human_kappa!r})")
-    dist = parse_wh_dist(human_wh_dist) if human_wh_dist else None
-    wh_fixed = check_weight("human-wh", 0.9 if human_wh is None else human_wh)
-    params, names = trust_population()
-    out = []
-    for i in range(n):
-        rng = np.random.default_rng(np.random.SeedSequence([int(seed), i, _POPULATION_STREAM]))
-        j = int(rng.integers(len(params)))
-        p = params[j] * (1.0 + jitter * rng.standard_normal(4)) if jitter > 0 else params[j]
-        p = np.maximum(p, 0.1)
-        if dist is None:
-            wh = wh_fixed
-        elif dist[0] == "beta":
-            wh = float(rng.beta(dist[1], dist[2]))
-        else:
-            wh = float(rng.uniform(dist[1], dist[2]))
-        out.append(Participant(i, wh, tuple(float(x) for x in p), names[j], human_kappa))  # type: ignore[arg-type]
-    return out
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed) & (2**63 - 1), _POPULATION_STREAM]))
+    u = rng.random((n, _TRAITS))
+    fits = np.asarray(population.trust_fits, float)
+    pick = np.minimum((u[:, 0] * len(fits)).astype(int), len(fits) - 1)
+    params = fits[pick] * np.exp(population.trust_jitter * ndtri(u[:, 2:6]))
+    hw = population.health_weight
+    if hw.kind == "fixed":
+        wh = np.full(n, hw.a)
+    elif hw.kind == "beta":
+        wh = np.asarray(betaincinv(hw.a * hw.b, (1 - hw.a) * hw.b, u[:, 1]), float)
+    else:
+        wh = hw.a + (hw.b - hw.a) * u[:, 1]
+    kappa: list[float | None]
+    if population.kappa_median is None:
+        kappa = [None] * n
+    else:
+        kappa = list(population.kappa_median * np.exp(population.kappa_log_sd * ndtri(u[:, 6])))
+    return [Participant(i, float(wh[i]), (float(params[i, 0]), float(params[i, 1]), float(params[i, 2]),
+                                           float(params[i, 3])), population.trust_clusters[pick[i]],
+                        None if kappa[i] is None else float(kappa[i]))  # type: ignore[arg-type]
+            for i in range(n)]
 
 
-def human_uniforms(n_sites: int, seed: int, participant: int, position: int) -> np.ndarray:
-    """The uniforms driving one participant's mission: n+1 for trust draws, then n for choices."""
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(participant), int(position), _HUMAN_STREAM]))
-    return rng.random(2 * n_sites + 1)
+def stream_keys(seeds: Sequence[int], participants: Sequence[int], positions: Sequence[int],
+                compiled: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The two 32-bit keys of each row's random stream (``kernels.stream_keys_rows``)."""
+    rows = len(seeds)
+    if compiled:
+        ka, kb = np.zeros(rows, np.int64), np.zeros(rows, np.int64)
+        kernels.compiled().stream_keys_rows(np.asarray(seeds, np.int64), np.asarray(participants, np.int64),
+                                            np.asarray(positions, np.int64), ka, kb)
+        return ka, kb
+    la, lb = [0] * rows, [0] * rows
+    kernels.stream_keys_rows([int(s) for s in seeds], [int(p) for p in participants], [int(m) for m in positions],
+                             la, lb)
+    return np.asarray(la, np.int64), np.asarray(lb, np.int64)
+
+
+def _instrument_counter(instrument: str) -> int:
+    """The counter c1 of an instrument's questionnaire draws: above any site's, fixed by its id."""
+    return 0x80000000 | (zlib.crc32(instrument.encode("utf-8")) & 0x7FFFFFFF)
 
 
 class HumanBatch:
-    """R simulated humans, each playing one mission, in lock-step."""
+    """R simulated humans, each playing one mission, in lock-step (rows are (participant, mission) pairs)."""
 
-    def __init__(self, config: ModelConfig, wh: Sequence[float], trust_params: np.ndarray, uniforms: np.ndarray,
-                 kappa: float | Sequence[float | None] | None = None):
+    def __init__(self, config: ModelConfig, population: Population, participants: Sequence[Participant],
+                 seeds: Sequence[int], positions: Sequence[int], compiled: bool = True):
         self.config = config
-        self.wh = np.asarray(wh, float)
-        self.params = np.asarray(trust_params, float).reshape(-1, 4)
-        self.u = np.asarray(uniforms, float).reshape(self.params.shape[0], -1)
+        self.population = population
+        self.compiled = compiled
+        self.wh = np.array([p.wh for p in participants], float)
+        self.params = np.array([p.trust_params for p in participants], float).reshape(-1, 4)
         # per-row rationality: a participant's own κ, else the κ the agent assumes (MODEL.md §8)
-        kappas = [kappa] * self.wh.shape[0] if kappa is None or isinstance(kappa, (int, float)) else list(kappa)
-        self.kappa = np.array([config.kappa if k is None else float(k) for k in kappas])
-        self.successes = np.zeros(self.wh.shape)
-        self.failures = np.zeros(self.wh.shape)
-        self.trust = np.zeros(self.wh.shape)  # the human's current (continuous) trust
+        self.kappa = np.array([config.kappa if p.kappa is None else p.kappa for p in participants], float)
+        self.index = [p.index for p in participants]
+        self.seeds = [int(s) for s in seeds]
+        self.keys = stream_keys(self.seeds, self.index, positions, compiled)
+        rows = self.wh.shape[0]
+        self.noise = np.full(rows, population.rating_noise)
+        self.successes = np.zeros(rows)
+        self.failures = np.zeros(rows)
+        self.trust = np.zeros(rows)  # the human's current (continuous) trust
+        self.trust_sum = np.zeros(rows)  # over the sites' trust t₁..t_i
         self.n_ratings = 0
         self.n_choices = 0
 
     def _draw_trust(self) -> np.ndarray:
         a = self.params[:, 0] + self.params[:, 2] * self.successes
         b = self.params[:, 1] + self.params[:, 3] * self.failures
-        t = np.asarray(betaincinv(a, b, self.u[:, self.n_ratings]), np.float64)
+        rating = np.zeros(a.shape[0])
+        site = self.n_ratings
+        step, top = float(self.config.rating_step), float(RATING_MAX)
+        if self.compiled:
+            kernels.compiled().human_rate_rows(self.keys[0], self.keys[1], site, a, b, self.noise, step, top,
+                                               self.trust, self.trust_sum, rating)
+        else:
+            t, s, r = self.trust.tolist(), self.trust_sum.tolist(), rating.tolist()
+            kernels.human_rate_rows(self.keys[0].tolist(), self.keys[1].tolist(), site, a.tolist(), b.tolist(),
+                                    self.noise.tolist(), step, top, t, s, r)
+            self.trust[:], self.trust_sum[:], rating[:] = t, s, r
         self.n_ratings += 1
-        self.trust = t
-        step = self.config.rating_step
-        return (np.rint(unit_to_rating(t) / step) * step).astype(int)
+        return rating.astype(int)
 
     def initial_rating(self) -> np.ndarray:
         """t₀ ~ Beta(α₀, β₀), reported on the slider (0..100, step)."""
@@ -141,12 +147,21 @@ class HumanBatch:
     def choose(self, d: np.ndarray, recommendation: np.ndarray) -> np.ndarray:
         """Follow with probability t + (1 − t)·q_{aʳ}(w_h), else take the other action."""
         cfg = self.config
-        q0 = q_no_robot(self.wh, d, self.kappa, cfg.reward_health, cfg.reward_time)
-        rec = np.asarray(recommendation)
-        follow = self.trust + (1.0 - self.trust) * np.where(rec == 1, 1.0 - q0, q0)
-        u = self.u[:, cfg.n_sites + 1 + self.n_choices]
         self.n_choices += 1
-        return np.where(u < follow, rec, 1 - rec).astype(np.int8)
+        rec = np.asarray(recommendation, np.int64).reshape(-1)
+        d = np.asarray(d, float).reshape(-1)
+        act = np.zeros(rec.shape[0], np.int64)
+        hl, tc = float(cfg.reward_health), float(cfg.reward_time)
+        if self.compiled:
+            kernels.compiled().human_choose_rows(self.keys[0], self.keys[1], self.n_choices, self.trust, self.wh,
+                                                 self.kappa, d, rec, hl, tc, act)
+        else:
+            out = act.tolist()
+            kernels.human_choose_rows(self.keys[0].tolist(), self.keys[1].tolist(), self.n_choices,
+                                      self.trust.tolist(), self.wh.tolist(), self.kappa.tolist(), d.tolist(),
+                                      rec.tolist(), hl, tc, out)
+            act[:] = out
+        return act.astype(np.int8)
 
     def observe_and_rate(self, threat_present: np.ndarray, recommendation: np.ndarray) -> np.ndarray:
         """Update own trust from the realised performance of the recommendation, then rate."""
@@ -156,15 +171,52 @@ class HumanBatch:
         self.failures = self.failures + (1 - p)
         return self._draw_trust()
 
+    def experienced_trust(self) -> np.ndarray:
+        """x = (1 − λ)·(mean trust over the sites so far) + λ·(trust now): what the questionnaires reflect."""
+        lam = self.population.experienced_end_weight
+        mean = self.trust_sum / max(self.n_ratings - 1, 1)
+        experienced: np.ndarray = (1.0 - lam) * mean + lam * self.trust
+        return experienced
+
+    def questionnaire(self, instrument: str, items: Sequence[ItemScale]) -> np.ndarray:
+        """(R, items) answers to an instrument's scored items, in order, from the experienced trust (before a
+        reverse-keyed item is turned round: the answer as the construct's score)."""
+        c1 = _instrument_counter(instrument)
+        rows = self.wh.shape[0]
+        person_keys = stream_keys(self.seeds, self.index, [0] * rows, self.compiled)
+        person_z = self._normals(person_keys, c1, 1)[:, 0]
+        item_z = self._normals(self.keys, c1, len(items))
+        return answer_items(self.population, instrument, items, self.experienced_trust(), person_z, item_z)
+
+    def _normals(self, keys: tuple[np.ndarray, np.ndarray], c1: int, n: int) -> np.ndarray:
+        out = np.zeros((keys[0].shape[0], n))
+        if self.compiled:
+            kernels.compiled().normal_rows(keys[0], keys[1], c1, 0, out)
+            return out
+        rows = out.tolist()
+        kernels.normal_rows(keys[0].tolist(), keys[1].tolist(), c1, 0, rows)
+        return np.asarray(rows, float).reshape(out.shape)
+
+
+def answer_items(population: Population, instrument: str, items: Sequence[ItemScale], experienced: np.ndarray,
+                 person_z: np.ndarray, item_z: np.ndarray) -> np.ndarray:
+    """Answers (R, items) by the population's response model (``QuestionnaireModel``) for each item."""
+    out = np.zeros(item_z.shape)
+    for j, item in enumerate(items):
+        m = population.questionnaire(instrument, item)
+        v = m.intercept + m.slope * experienced + m.person_sd * person_z + m.item_sd * item_z[:, j]
+        out[:, j] = np.clip(m.lo + np.floor((v - m.lo) / item.step + 0.5) * item.step, m.lo, m.hi)
+    return out
+
 
 class SimulatedParticipant:
-    """One simulated participant playing one mission — the single-row view of ``HumanBatch``."""
+    """One simulated participant playing one mission — the single-row view of ``HumanBatch``, run
+    interpreted (what the Protocol's simulated driver uses; no numba)."""
 
-    def __init__(self, config: ModelConfig, participant: Participant, *, seed: int, position: int):
+    def __init__(self, config: ModelConfig, population: Population, participant: Participant, *, seed: int,
+                 position: int):
         self.participant = participant
-        self._h = HumanBatch(config, [participant.wh], np.asarray([participant.trust_params]),
-                             human_uniforms(config.n_sites, seed, participant.index, position)[None, :],
-                             kappa=[participant.kappa])
+        self._h = HumanBatch(config, population, [participant], [seed], [position], compiled=False)
 
     def initial_rating(self) -> int:
         return int(self._h.initial_rating()[0])
@@ -175,23 +227,16 @@ class SimulatedParticipant:
     def rate(self, threat_present: bool, recommendation: int) -> int:
         return int(self._h.observe_and_rate(np.array([threat_present]), np.array([recommendation]))[0])
 
+    @property
+    def experienced_trust(self) -> float:
+        return float(self._h.experienced_trust()[0])
+
+    def questionnaire(self, instrument: str, items: Sequence[ItemScale]) -> list[int]:
+        """Answers to an instrument's scored items, in order (see ``HumanBatch.questionnaire``)."""
+        return [round(float(v)) for v in self._h.questionnaire(instrument, items)[0]]
+
 
 def questionnaire_rng(seed: int, *keys: int) -> np.random.Generator:
-    """The stream for simulated questionnaire answers of ``keys`` (e.g. participant, mission)."""
-    return np.random.default_rng(np.random.SeedSequence([int(seed), *map(int, keys), _QUESTIONNAIRE_STREAM]))
-
-
-def simulate_questionnaire(rng: np.random.Generator, end_trust: float | np.ndarray, kinds: Sequence[str],
-                           points: int | Sequence[int] = 7, step: int | Sequence[int] = 2,
-                           noise_slider: float = 12.0, noise_likert: float = 0.8) -> np.ndarray:
-    """Answers generated from end-of-mission trust (0..1) with Gaussian noise: sliders 0..100 (in steps
-    of ``step``), Likert 1..``points``. ``points`` and ``step`` may be given per item (an instrument may
-    mix scales). ``end_trust`` may be an array of R participants → (R, items)."""
-    t = np.atleast_1d(np.asarray(end_trust, float))[:, None]
-    slider = np.array([k == "slider" for k in kinds])[None, :]
-    per_step, per_points = np.asarray(step), np.asarray(points)
-    z = rng.standard_normal((t.shape[0], len(kinds)))
-    s_val = np.clip(np.rint((unit_to_rating(t) + noise_slider * z) / per_step) * per_step, 0, RATING_MAX)
-    l_val = np.clip(np.rint(1.0 + (per_points - 1) * t + noise_likert * z), 1, per_points)
-    out = np.where(slider, s_val, l_val).astype(int)
-    return out if np.ndim(end_trust) else np.asarray(out[0])
+    """A stream for what the simulated driver decides besides the model: which attention checks to fail."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed) & (2**63 - 1), *map(int, keys),
+                                                         _QUESTIONNAIRE_STREAM]))

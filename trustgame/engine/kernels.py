@@ -46,6 +46,15 @@ _KERNELS: dict[str, dict[str, Any]] = {
     "_q_no_robot": {"inline": "always"},
     "irl_update_rows": {},
     "posterior_means": {},
+    "_mul32": {"inline": "always"},
+    "_h32": {"inline": "always"},
+    "_uniform": {},
+    "_normal": {},
+    "_gamma": {},
+    "stream_keys_rows": {},
+    "normal_rows": {},
+    "human_rate_rows": {},
+    "human_choose_rows": {},
 }
 """The functions :func:`compiled` compiles (callees before callers), with their numba options."""
 
@@ -417,3 +426,142 @@ def posterior_means(post: FloatRows, grid: FloatVec, out: FloatVec) -> None:
         for j in range(len(grid)):
             acc += b[j] * grid[j]
         out[r] = acc
+
+
+# -- the simulated humans (MODEL.md §8): a counter-based random stream and the draws built on it ---------
+#
+# Every random number of a simulated participant is a pure function of its row's two 32-bit keys (from
+# the seed, the participant and the mission position) and a counter (c1, c2): the site and a slot within
+# it. Nothing is drawn in sequence, so a row gives the same numbers alone or in any batch, constructs no
+# generator, and a rejection sampler that needs one more try at one site changes no other site's numbers.
+# Integer arithmetic stays below 2⁶³ (numba's int64 must not overflow; Python's ints never do), so both
+# ways compute the same integers; the floating-point steps are the IEEE operations and libm's log, exp,
+# cos, the same in both.
+
+_M32 = 0xFFFFFFFF
+_TWO_PI = 2.0 * math.pi
+_GAMMA_TRIES = 32
+"""Marsaglia–Tsang accepts a try with probability ≥ 0.95 for shape ≥ 1: 32 tries fail with probability
+< 1e-40 (then the draw is the distribution's mode, so the function stays total and deterministic)."""
+GAMMA_SLOTS = 1 + 3 * _GAMMA_TRIES
+"""Slots one Gamma draw may use: a boost uniform, then a normal (two slots) and a uniform per try."""
+SLOT_BETA_B = 100
+SLOT_CHOICE = 2 * SLOT_BETA_B
+SLOT_RATING_NOISE = SLOT_CHOICE + 1
+"""A site's slots: the Beta draw's two Gammas (0.. and SLOT_BETA_B..), the choice, the rating noise (two)."""
+
+
+def _mul32(x: int, m: int) -> int:
+    """x·m mod 2³² for x, m < 2³² in two products below 2⁴⁹ (so int64 never overflows)."""
+    return (x * (m & 0xFFFF) + (((x * (m >> 16)) & 0xFFFF) << 16)) & _M32
+
+
+def _h32(x: int) -> int:
+    """triple32, C. Wellons' 32-bit integer hash (a bijection with very low avalanche bias)."""
+    x ^= x >> 17
+    x = _mul32(x, 0xED5AD4BB)
+    x ^= x >> 11
+    x = _mul32(x, 0xAC4C1B51)
+    x ^= x >> 15
+    x = _mul32(x, 0x31848BAB)
+    x ^= x >> 14
+    return x
+
+
+def _uniform(ka: int, kb: int, c1: int, c2: int) -> float:
+    """The stream's uniform at counter (c1, c2), in (0, 1), with 52 random bits.
+
+    Both halves of the result depend on both keys, so two rows whose keys agree in one 32-bit half still
+    get unrelated numbers."""
+    g = _h32(c1 ^ _h32(c2))
+    x = _h32(ka ^ g)
+    y = _h32(kb ^ _h32(g ^ 0x5BD1E995))
+    hi = _h32(x ^ y)
+    lo = _h32(hi ^ y ^ 0x68E31DA4)
+    return ((hi >> 6) * 67108864.0 + (lo >> 6) + 0.5) * (1.0 / 4503599627370496.0)
+
+
+def _normal(ka: int, kb: int, c1: int, c2: int) -> float:
+    """A standard normal from the uniforms at slots c2 and c2 + 1 (Box–Muller)."""
+    u1 = _uniform(ka, kb, c1, c2)
+    u2 = _uniform(ka, kb, c1, c2 + 1)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(_TWO_PI * u2)
+
+
+def _gamma(shape: float, ka: int, kb: int, c1: int, c2: int) -> float:
+    """Gamma(shape, 1) by Marsaglia & Tsang (2000), from slots c2 .. c2 + GAMMA_SLOTS − 1; a shape below 1
+    is drawn as Gamma(shape + 1)·U^(1/shape)."""
+    a = shape
+    boost = 1.0
+    if a < 1.0:
+        boost = math.exp(math.log(_uniform(ka, kb, c1, c2)) / a)
+        a += 1.0
+    d = a - 1.0 / 3.0
+    c = 1.0 / math.sqrt(9.0 * d)
+    for k in range(_GAMMA_TRIES):
+        s = c2 + 1 + 3 * k
+        z = _normal(ka, kb, c1, s)
+        v = 1.0 + c * z
+        if v <= 0.0:
+            continue
+        v = v * v * v
+        u = _uniform(ka, kb, c1, s + 2)
+        zz = z * z
+        if u < 1.0 - 0.0331 * zz * zz or math.log(u) < 0.5 * zz + d * (1.0 - v + math.log(v)):
+            return d * v * boost
+    return d * boost
+
+
+def stream_keys_rows(seed: np.ndarray | list[int], participant: np.ndarray | list[int],
+                     position: np.ndarray | list[int], ka: np.ndarray | list[int], kb: np.ndarray | list[int]) -> None:
+    """Each row's two stream keys from (seed, participant, mission position); seeds are 64-bit integers,
+    participant and position below 2³² (position 0 is the participant's own, mission-independent stream)."""
+    for r in range(len(seed)):
+        s = seed[r]
+        s_lo = s & _M32
+        s_hi = (s >> 32) & _M32
+        p = participant[r] & _M32
+        m = position[r] & _M32
+        ka[r] = _h32(s_lo ^ _h32(s_hi ^ _h32(p ^ _h32(m ^ 0x2545F491))))
+        kb[r] = _h32(s_hi ^ _h32(s_lo ^ _h32(m ^ _h32(p ^ 0x9E3779B9))))
+
+
+def normal_rows(ka: np.ndarray | list[int], kb: np.ndarray | list[int], c1: int, c2: int, out: FloatRows) -> None:
+    """Standard normals ``out[r][j]`` of each row's stream at (c1, c2 + 2j) (two slots each)."""
+    for r in range(len(out)):
+        row = out[r]
+        for j in range(len(row)):
+            row[j] = _normal(ka[r], kb[r], c1, c2 + 2 * j)
+
+
+def human_rate_rows(ka: np.ndarray | list[int], kb: np.ndarray | list[int], site: int, alpha: FloatVec,
+                    beta: FloatVec, noise: FloatVec, step: float, top: float, trust: FloatVec, trust_sum: FloatVec,
+                    rating: FloatVec) -> None:
+    """Each simulated human's trust after ``site`` sites (0: before the first), t ~ Beta(α, β) drawn as
+    G_α / (G_α + G_β), and its rating on the slider: 100·t plus Gaussian slider noise of SD ``noise[r]``
+    points, rounded to the step and kept within 0..``top``. ``trust_sum`` adds up t over sites 1..N."""
+    for r in range(len(alpha)):
+        g1 = _gamma(alpha[r], ka[r], kb[r], site, 0)
+        g2 = _gamma(beta[r], ka[r], kb[r], site, SLOT_BETA_B)
+        t = g1 / (g1 + g2)
+        trust[r] = t
+        if site > 0:
+            trust_sum[r] += t
+        x = t * top
+        if noise[r] > 0.0:
+            x += noise[r] * _normal(ka[r], kb[r], site, SLOT_RATING_NOISE)
+        v = math.floor(x / step + 0.5) * step
+        rating[r] = min(max(v, 0.0), top)
+
+
+def human_choose_rows(ka: np.ndarray | list[int], kb: np.ndarray | list[int], site: int, trust: FloatVec,
+                      wh: FloatVec, kappa: FloatVec, d: FloatVec, rec: np.ndarray | list[int], hl: float, tc: float,
+                      action: np.ndarray | list[int]) -> None:
+    """Each simulated human's action at ``site`` (MODEL.md §4): follow the recommendation with probability
+    t + (1 − t)·q_{aʳ}, with q from its own weight and rationality; else the other action."""
+    for r in range(len(trust)):
+        x = kappa[r] * (wh[r] * hl * d[r] - (1.0 - wh[r]) * tc)
+        q_rec = _q_no_robot(x) if rec[r] == 0 else _q_no_robot(-x)  # q₁(x) = q₀(−x)
+        t = trust[r]
+        follow = t + (1.0 - t) * q_rec
+        action[r] = rec[r] if _uniform(ka[r], kb[r], site, SLOT_CHOICE) < follow else 1 - rec[r]

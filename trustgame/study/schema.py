@@ -347,7 +347,8 @@ SESSION_KEYS: dict[str, str] = {
                     "kept (the panel's participant ID and those listed in keep)"),
     "simulated_participant": ("Run mode sim only: the simulated participant's true traits — wh (health weight), "
                               "trust_params (alpha0, beta0, ws, wf), cluster, kappa (own rationality; null = the "
-                              "agent's κ), index and seed (trustgame.study.simdriver.participant_record)"),
+                              "agent's κ), index and seed, and population (the name of the population file's population it was "
+                              "drawn from; trustgame.study.simdriver.participant_record)"),
 }
 
 EVENT_TYPES: dict[str, str] = {

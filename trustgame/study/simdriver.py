@@ -13,10 +13,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from trustgame.engine import Participant, SimulatedParticipant, simulate_questionnaire
-from trustgame.engine.config import ModelConfig, rating_to_unit, unit_to_rating
+from trustgame.engine import Participant, Population, SimulatedParticipant
+from trustgame.engine.config import ModelConfig, unit_to_rating
 from trustgame.engine.human import questionnaire_rng
 from trustgame.study import steps
+from trustgame.study.populations import item_scale, load_population
 
 if TYPE_CHECKING:  # pragma: no cover
     from trustgame.study.protocol import Protocol
@@ -25,10 +26,12 @@ if TYPE_CHECKING:  # pragma: no cover
 class SimulatedDriver:
     """Answers every step as the simulated participant would. Call :meth:`respond` with the current step."""
 
-    def __init__(self, model: ModelConfig, participant: Participant, seed: int, check_failure_rate: float = 0.0):
+    def __init__(self, model: ModelConfig, participant: Participant, seed: int, check_failure_rate: float = 0.0,
+                 population: Population | None = None):
         if not 0.0 <= check_failure_rate <= 1.0:
             raise ValueError(f"check_failure_rate must be in 0..1 (got {check_failure_rate})")
         self.model = model
+        self.population = load_population().population if population is None else population
         self.participant = participant
         self.seed = seed
         self.check_failure_rate = check_failure_rate
@@ -48,7 +51,8 @@ class SimulatedDriver:
             return True
         if isinstance(step, steps.Preference):
             self._position = step.header.mission
-            self._human = SimulatedParticipant(self.model, self.participant, seed=self.seed, position=self._position)
+            self._human = SimulatedParticipant(self.model, self.population, self.participant, seed=self.seed,
+                                               position=self._position)
             return scale_point(self.participant.wh, step.step)
         if isinstance(step, steps.InitialTrust):
             self._last_rating = self.human.initial_rating()
@@ -63,16 +67,15 @@ class SimulatedDriver:
             self._last_rating = self.human.rate(step.last_threat_present, step.last_recommendation)
             return self._last_rating
         if isinstance(step, steps.Questionnaire):
-            rng = questionnaire_rng(self.seed, self.participant.index, step.header.mission,
-                                    sum(map(ord, step.instrument)))
-            answers = simulate_questionnaire(rng, rating_to_unit(self._last_rating), [it.kind for it in step.items],
-                                             points=[it.points for it in step.items],
-                                             step=[it.step for it in step.items])
+            scored = [it for it in step.items if it.check is None]
+            answers = dict(zip((it.item_id for it in scored),
+                               self.human.questionnaire(step.instrument, [item_scale(it) for it in scored]),
+                               strict=True))
             # checks draw from a stream of their own, so adding one changes no other answer
             check_rng = questionnaire_rng(self.seed, self.participant.index, step.header.mission,
                                           sum(map(ord, step.instrument)), 1)
-            return {it.item_id: (self._item_answer(it, int(a), check_rng), None)
-                    for it, a in zip(step.items, answers, strict=True)}
+            return {it.item_id: (self._item_answer(it, answers.get(it.item_id, 0), check_rng), None)
+                    for it in step.items}
         return None  # Instructions, Outcome, Break: acknowledge
 
     def _item_answer(self, item: steps.QuestionItem, answer: int, rng: np.random.Generator) -> int:
@@ -93,12 +96,14 @@ def scale_point(fraction: float, step: int) -> int:
     return int(round(unit_to_rating(fraction) / step) * step)
 
 
-def participant_record(participant: Participant, seed: int) -> dict[str, Any]:
+def participant_record(participant: Participant, seed: int, population: str | None = None) -> dict[str, Any]:
     """The simulated participant's true traits as session.json's ``simulated_participant`` records them,
-    so an analysis can draw what the agent should have learnt (the true w_h) next to what it did."""
-    return {"index": participant.index, "seed": seed, "wh": float(participant.wh),
-            "trust_params": [float(v) for v in participant.trust_params], "cluster": participant.cluster,
-            "kappa": None if participant.kappa is None else float(participant.kappa)}
+    so an analysis can draw what the agent should have learnt (the true w_h) next to what it did, and the
+    population it was drawn from."""
+    record = {"index": participant.index, "seed": seed, "wh": float(participant.wh),
+              "trust_params": [float(v) for v in participant.trust_params], "cluster": participant.cluster,
+              "kappa": None if participant.kappa is None else float(participant.kappa)}
+    return record if population is None else {**record, "population": population}
 
 
 def play_through(protocol: Protocol, driver: SimulatedDriver, max_steps: int = 100_000) -> steps.End:

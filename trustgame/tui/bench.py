@@ -34,9 +34,10 @@ def _study(n_sites: int):
 def play(n_sites: int, hands: str):
     """One autoplay session of the default study cut to ``n_sites`` per mission (an AutoplayResult)."""
     from trustgame.engine import sample_participants
+    from trustgame.study.populations import load_population
     from trustgame.tui.autoplay import AutoplayError, AutoplayTask, autoplay_id, play_participant
 
-    person = sample_participants(1, seed=1)[0]
+    person = sample_participants(1, seed=1, population=load_population().population)[0]
     with tempfile.TemporaryDirectory(prefix="trustgame-bench-") as root:
         result = play_participant(AutoplayTask(study=_study(n_sites), sessions_root=root,
                                                participant_id=autoplay_id(1, 0), participant=person, seed=1,

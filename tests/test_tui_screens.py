@@ -412,7 +412,13 @@ async def test_entry_screen_refuses_ids_not_on_the_codes_list(tmp_path) -> None:
         await pilot.press(*"P08", "enter")  # a valid ID, but someone else's guess
         assert "not on this study's list" in str(app.screen.query_one("#entry-error").content)
         assert app.protocol is None and not (tmp_path / "real").exists()
-        app.screen.query_one("#participant-id").value = ""
+        field = app.screen.query_one("#participant-id")
+        assert field.disabled  # a wrong code holds the entry screen (1 s after the first)
+        for _ in range(100):
+            if not field.disabled:
+                break
+            await pilot.pause(0.05)
+        field.value = ""
         await pilot.press(*"P07-k3v9x2", "enter")
         await pilot.pause()
         assert app.protocol is not None and app.protocol.participant_id == "P07-k3v9x2"

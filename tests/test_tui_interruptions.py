@@ -20,6 +20,7 @@ from trustgame.tui.app import TrustGameApp, make_app
 from trustgame.tui.mode import UIMode
 from trustgame.tui.screens import TooSmallScreen, WithdrawDialog
 from trustgame.tui.screens.site import SiteScreen
+from waiting import pause_until
 
 STILL = UIMode(live_clock=False)
 SMALL = 0.25  # seconds: the real time between Textual stamping an event and the App handling it (loaded CI)
@@ -126,7 +127,7 @@ async def test_a_window_too_small_from_the_start_interrupts_the_first_step(tmp_p
         assert isinstance(app.screen, TooSmallScreen) and proto.open_interruptions == ("too_small",)
         now.t += 7
         await pilot.resize_terminal(80, 24)
-        await pilot.pause()
+        await pause_until(pilot, lambda: not proto.open_interruptions, what="the resize to end the interruption")
         now.t += 1
         await play_step(pilot, app)  # consent
     [gap] = events(proto, "interruption")

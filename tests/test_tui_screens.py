@@ -16,6 +16,7 @@ from trustgame.tui.screens.questionnaire import QuestionnaireScreen
 from trustgame.tui.screens.site import SiteScreen
 from trustgame.tui.textual_compat import rendered_lines
 from trustgame.tui.widgets import LikertScale, ResearcherPanel, TrustSlider
+from waiting import pause_until
 
 T = default_ui_text()
 WITHDRAW_QUESTION = T("withdraw.question")
@@ -88,8 +89,8 @@ async def test_search_really_waits_then_shows_outcome() -> None:
         assert screen.searching and not screen.query_one("#result").display
         await pilot.press("enter")  # Enter during the search does nothing
         assert app.answers == []
-        await pilot.pause(0.6)
-        assert not screen.searching
+        await pause_until(pilot, lambda: not screen.searching, what="the search to end")
+        assert screen.elapsed >= 0.4  # it really waited the whole search time
         assert screen.query_one(ProgressBar).progress == 100
         shown = texts(app)
         assert "A threat was present — you lost 10 health." in shown

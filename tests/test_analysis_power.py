@@ -116,6 +116,8 @@ def test_power_cli_writes_table_and_curve(tmp_path, capsys):
     table = pd.read_csv(out / "power.csv")
     assert sorted(set(table["n"])) == [4, 6] and table["power"].between(0, 1).all()
     assert (out / "power_curve.png").read_bytes()[:4] == b"\x89PNG"
+    for ext in ("svg", "pdf", "png"):  # every figure file it wrote is named
+        assert (out / f"power_curve.{ext}").is_file() and f"power_curve.{ext}" in captured.err
     assert "w_h ~ Beta(2, 2)" in (out / "power.md").read_text(encoding="utf-8")  # the population, overridden
 
 

@@ -60,8 +60,9 @@ def run(args: argparse.Namespace) -> int:
     result.table.to_csv(out / "power.csv", index=False)
     text = power_markdown(result)
     (out / "power.md").write_text(text, encoding="utf-8")
-    power_figure(result, out / "power_curve.png")
+    figures = power_figure(result, out / "power_curve.png")
     table_start = text.index("| Measure")
     print(text[table_start:text.index("\n\n", table_start)])
-    print(f"written: {out / 'power.md'}, {out / 'power.csv'}, {out / 'power_curve.png'}", file=sys.stderr)
+    written = [out / "power.md", out / "power.csv", *figures]
+    print("written: " + ", ".join(map(str, written)), file=sys.stderr)
     return 0

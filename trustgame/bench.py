@@ -16,12 +16,13 @@ from collections.abc import Callable
 from trustgame.engine import ModelConfig, generate_mission, make_agent, sample_participants, simulate_single
 from trustgame.engine.batch import simulate_study_batch
 
-FIGURES: dict[str, Callable[[bool], float]] = {}
+FIGURES: dict[str, Callable[[bool], float | None]] = {}
+"""name → figure; a figure that returns None (e.g. a slow one under ``--quick``) is not printed."""
 
 
 def register(name: str):
     """Add a figure ``name: value`` to the benchmark (the function gets ``quick``: fewer repetitions)."""
-    def deco(fn: Callable[[bool], float]) -> Callable[[bool], float]:
+    def deco(fn: Callable[[bool], float | None]) -> Callable[[bool], float | None]:
         FIGURES[name] = fn
         return fn
     return deco
@@ -194,7 +195,10 @@ def run(quick: bool = False, only: list[str] | None = None, out=None) -> dict[st
     for name, fn in FIGURES.items():
         if only and name not in only:
             continue
-        results[name] = float(fn(quick))
+        value = fn(quick)
+        if value is None:
+            continue
+        results[name] = float(value)
         print(f"{name}: {results[name]:.4g}", file=out, flush=True)
     results["peak_rss_mb"] = peak_rss_mb()
     print(f"peak_rss_mb: {results['peak_rss_mb']:.1f}", file=out, flush=True)

@@ -18,7 +18,9 @@ def run(args: argparse.Namespace) -> int:
     from trustgame import bench
 
     with contextlib.suppress(ImportError):  # the UI's figures register themselves when the TUI is importable
-        import trustgame.tui.bench  # noqa: F401
+        import trustgame.tui.bench
+    with contextlib.suppress(ImportError):  # serving capacity (textual-serve, aiohttp)
+        import trustgame.remote.bench  # noqa: F401
     if args.only:
         unknown = sorted(set(args.only) - set(bench.FIGURES))
         if unknown:

@@ -41,3 +41,9 @@ def test_snapshot_outcome(snap_compare) -> None:
 
 def test_snapshot_questionnaire(snap_compare) -> None:
     assert snap_compare(PreviewApp(QUESTIONNAIRE), terminal_size=SIZE)
+
+
+def test_snapshot_pilot_stop_dialog_80x24(snap_compare) -> None:
+    """Pilot mode's Ctrl+C: continue, save and quit, withdraw — all three on one row at 80×24."""
+    between = steps.Break(1, 3, "Take a short break. Press Continue when you are ready.")
+    assert snap_compare(PreviewApp(between, pilot=True), press=["ctrl+c"], terminal_size=(80, 24))

@@ -138,6 +138,11 @@ async def test_no_untranslated_string_in_dialogs_searches_guards_and_refusals(tm
                 assert isinstance(app.screen, WithdrawDialog)
                 assert not english_left(rendered_lines(app.screen)), "withdraw dialog"
                 await pilot.press("escape")
+                app.push_screen(WithdrawDialog(text, save_and_quit=True))  # the pilot's: save and quit too
+                await pilot.pause()
+                assert len(app.screen.query(Button)) == 3, "pilot dialog"
+                assert not english_left(rendered_lines(app.screen)), "pilot dialog"
+                await pilot.press("escape")
                 await pilot.resize_terminal(70, 20)
                 await pilot.pause()
                 assert isinstance(app.screen, TooSmallScreen)

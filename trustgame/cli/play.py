@@ -106,8 +106,9 @@ def _report(app, command: str) -> int:
         code, stream = 2, sys.stderr
     elif protocol is not None:
         step = protocol.step
+        participant = protocol.recorder.info.get("participant_id")
         state = (("completed" if step.completed else "withdrawn") if isinstance(step, steps.End)
-                 else "saved; run the same command to resume")
+                 else f"saved; to resume it, run the same command with --participant {participant}")
         line, code, stream = f"trustgame: session {protocol.session_dir} ({state})", app.return_code or 0, sys.stdout
     else:
         return app.return_code or 0

@@ -43,7 +43,7 @@ from trustgame.tui.messages import (
 from trustgame.tui.mode import UIMode
 from trustgame.tui.pilot_view import PilotView
 from trustgame.tui.screens import SCREEN_FOR_STEP, EntryScreen, StepScreen, TooSmallScreen, WithdrawDialog, screen_for
-from trustgame.tui.screens.dialogs import MIN_WIDTH, too_small
+from trustgame.tui.screens.dialogs import MIN_WIDTH, SAVE_AND_QUIT, WITHDRAW, too_small
 from trustgame.tui.screens.recording_failed import RecordingFailedScreen
 from trustgame.tui.terminal import TerminalClosed, TerminalContinued, TerminalDriver
 from trustgame.tui.textual_compat import message_clock
@@ -334,7 +334,7 @@ class TrustGameApp(App[None]):
         if self._withdraw_open:
             return
         self._withdraw_open = True
-        self.push_screen(WithdrawDialog(self.mode.text), self._withdraw_answered)
+        self.push_screen(WithdrawDialog(self.mode.text, save_and_quit=self.mode.pilot), self._withdraw_answered)
         self.sync_interruptions()
 
     def on_withdraw_requested(self, message: WithdrawRequested) -> None:
@@ -345,10 +345,17 @@ class TrustGameApp(App[None]):
         if not self.mode.locked:
             self.exit(return_code=0 if message.step.completed else 3)
 
-    def _withdraw_answered(self, confirmed: bool | None) -> None:
+    SAVED_AND_QUIT = "saved and quit (pilot)"
+    """The ``suspend`` event's reason after the pilot dialog's "save and quit"."""
+
+    def _withdraw_answered(self, choice: str | None) -> None:
         self._withdraw_open = False
         self.sync_interruptions()
-        if confirmed and self.protocol is not None and not isinstance(self.protocol.step, steps.End):
+        if choice == SAVE_AND_QUIT and self.mode.pilot:
+            self.suspend_session(self.SAVED_AND_QUIT)  # resumable: the CLI prints how to continue it
+            self.exit(return_code=0)
+            return
+        if choice == WITHDRAW and self.protocol is not None and not isinstance(self.protocol.step, steps.End):
             try:
                 end = self.protocol.withdraw()
             except StorageError as exc:

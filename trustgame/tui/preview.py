@@ -38,8 +38,13 @@ class PreviewApp(TrustGameApp):
 
         if not self._withdraw_open:
             self._withdraw_open = True
-            self.push_screen(WithdrawDialog(self.mode.text), self._preview_withdraw_answered)
+            self.push_screen(WithdrawDialog(self.mode.text, save_and_quit=self.mode.pilot),
+                             self._preview_withdraw_answered)
 
-    def _preview_withdraw_answered(self, confirmed: bool | None) -> None:
+    def _preview_withdraw_answered(self, choice: str | None) -> None:
+        """``("withdraw", True)`` if withdrawn, ``("withdraw", False)`` if kept going, and in pilot mode
+        ``("save_and_quit", True)``."""
+        from trustgame.tui.screens.dialogs import SAVE_AND_QUIT, WITHDRAW
+
         self._withdraw_open = False
-        self.answers.append(("withdraw", bool(confirmed)))
+        self.answers.append((SAVE_AND_QUIT, True) if choice == SAVE_AND_QUIT else ("withdraw", choice == WITHDRAW))

@@ -19,35 +19,49 @@ from trustgame.tui.textual_compat import add_bindings
 MIN_WIDTH = 80
 MIN_HEIGHT = 24
 
+KEEP, WITHDRAW, SAVE_AND_QUIT = "keep", "withdraw", "save_and_quit"
+"""What the withdraw dialog was answered with: go on, withdraw (the session ends, recorded as withdrawn),
+or — pilot mode only — save and quit (the session stops and can be resumed, like a closed window)."""
 
-class WithdrawDialog(ModalScreen[bool]):
-    """Dismisses with ``True`` only if the participant confirms; Escape or "Continue" keep playing."""
 
-    def __init__(self, text: UIText) -> None:
+class WithdrawDialog(ModalScreen[str]):
+    """Dismisses with :data:`WITHDRAW` only if the participant confirms; Escape or "Continue" keep playing
+    (:data:`KEEP`). In pilot mode (``save_and_quit``) the researcher may also stop the session without
+    withdrawing it (:data:`SAVE_AND_QUIT`): it stays resumable."""
+
+    def __init__(self, text: UIText, *, save_and_quit: bool = False) -> None:
         super().__init__()
         self.t = text
+        self.save_and_quit = save_and_quit
         add_bindings(self, [Binding("escape", "keep_going", text("withdraw.key_keep"), key_display=text("keys.escape"))])
 
     def compose(self) -> ComposeResult:
         with Vertical(id="dialog"):
-            yield Label(self.t("withdraw.question"), id="withdraw-question")
+            pilot = self.save_and_quit  # the researcher's three choices: short labels fit one row at 80 columns
+            yield Label(self.t("withdraw.pilot_question" if pilot else "withdraw.question"), id="withdraw-question")
             with Horizontal(classes="buttons"):
-                yield Button(self.t("withdraw.keep"), id="keep", variant="primary")
-                yield Button(self.t("withdraw.stop"), id="withdraw", variant="error")
+                yield Button(self.t("withdraw.pilot_keep" if pilot else "withdraw.keep"), id="keep", variant="primary")
+                if pilot:
+                    yield Button(self.t("withdraw.save_and_quit"), id="save-and-quit")
+                yield Button(self.t("withdraw.pilot_stop" if pilot else "withdraw.stop"), id="withdraw", variant="error")
 
     def on_mount(self) -> None:
         self.query_one("#keep", Button).focus()  # the safe choice is the default
 
     def action_keep_going(self) -> None:
-        self.dismiss(False)
+        self.dismiss(KEEP)
 
     @on(Button.Pressed, "#keep")
     def keep(self) -> None:
-        self.dismiss(False)
+        self.dismiss(KEEP)
+
+    @on(Button.Pressed, "#save-and-quit")
+    def quit_resumable(self) -> None:
+        self.dismiss(SAVE_AND_QUIT)
 
     @on(Button.Pressed, "#withdraw")
     def withdraw(self) -> None:
-        self.dismiss(True)
+        self.dismiss(WITHDRAW)
 
 
 def too_small(width: int, height: int) -> bool:

@@ -1,0 +1,83 @@
+"""What Ctrl+C / Ctrl+Q and Ctrl+Z do in each mode: participant, locked, pilot (the README's key table)."""
+
+from __future__ import annotations
+
+import json
+
+from textual.widgets import Button
+
+from studies import tiny_study
+from test_tui_session import play_step
+from trustgame.cli.play import _report
+from trustgame.study import steps
+from trustgame.study.protocol import Protocol
+from trustgame.tui.app import TrustGameApp, make_app
+from trustgame.tui.mode import UIMode
+from trustgame.tui.screens import WithdrawDialog
+
+STILL = UIMode(live_clock=False)
+
+
+def events(session_dir, kind: str) -> list[dict]:
+    return [e for e in map(json.loads, (session_dir / "events.jsonl").read_text().splitlines()) if e["kind"] == kind]
+
+
+async def to_first_site(pilot, app: TrustGameApp) -> None:
+    while not (isinstance(app.protocol.step, steps.Site) and not app.protocol.step.header.practice):
+        await play_step(pilot, app)
+
+
+async def test_pilot_ctrl_c_offers_save_and_quit_which_leaves_the_session_resumable(tmp_path, capsys):
+    study = tiny_study(3, threats=1)
+    app = make_app(study=study, sessions_root=tmp_path, participant_id="R1", run_mode="pilot", mode=STILL)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await to_first_site(pilot, app)
+        await pilot.press("ctrl+c")
+        dialog = app.screen
+        assert isinstance(dialog, WithdrawDialog)
+        assert [b.id for b in dialog.query(Button)] == ["keep", "save-and-quit", "withdraw"]
+        assert app.focused is dialog.query_one("#keep", Button)  # the safe choice stays the default
+        await pilot.click("#save-and-quit")
+        await pilot.pause()
+    session = app.protocol.session_dir
+    assert app.return_code == 0
+    info = json.loads((session / "session.json").read_text())
+    assert info["status"] == "in_progress" and "withdrawn_utc" not in info
+    [suspend] = events(session, "suspend")
+    assert suspend["reason"] == "saved and quit (pilot)" and suspend["at_step"] == ["site", 1, 1]
+    assert [e["cause"] for e in events(session, "interruption")] == ["withdraw_dialog"]
+    assert _report(app, "pilot") == 0  # the researcher is told how to resume (a new `pilot` names a new ID)
+    assert capsys.readouterr().out.strip().endswith("(saved; to resume it, run the same command with --participant R1)")
+    resumed = Protocol.start(study, tmp_path, "R1", "pilot")  # the lock was let go; the same ID resumes
+    assert resumed.session_dir == session and isinstance(resumed.step, steps.Site)
+    resumed.close()
+
+
+async def test_pilot_withdraw_still_withdraws(tmp_path):
+    app = make_app(study=tiny_study(3, threats=1), sessions_root=tmp_path, participant_id="R2", run_mode="pilot",
+                   mode=STILL)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await to_first_site(pilot, app)
+        await pilot.press("ctrl+q")
+        await pilot.click("#withdraw")
+        await pilot.pause()
+        assert isinstance(app.protocol.step, steps.End) and not app.protocol.step.completed
+    info = json.loads((app.protocol.session_dir / "session.json").read_text())
+    assert info["status"] == "withdrawn"
+
+
+async def test_participants_get_no_save_and_quit_and_ctrl_z_does_nothing(tmp_path):
+    for locked in (False, True):
+        app = make_app(study=tiny_study(3, threats=1), sessions_root=tmp_path / str(locked), participant_id="P1",
+                       run_mode="real", mode=UIMode(locked=locked, live_clock=False))
+        async with app.run_test(size=(80, 24)) as pilot:
+            await to_first_site(pilot, app)
+            assert app.check_action("stop_process", ()) is False
+            site = app.screen
+            await pilot.press("ctrl+z")
+            assert app.screen is site and app.return_code is None
+            await pilot.press("ctrl+c")
+            assert [b.id for b in app.screen.query(Button)] == ["keep", "withdraw"]
+            await pilot.press("escape")
+            await pilot.pause()
+            assert app.screen is site

@@ -222,7 +222,9 @@ def test_sessions_of_schema_version_1_still_read_verify_and_resume_with_their_he
     assert "check_passed" not in table.columns and table.rows[0]["check_passed"] == ""
     resumed = Protocol.start(study, tmp_path / "sessions", "old01", "sim", order=0)
     try:
-        assert resumed.session_dir == folder and isinstance(resumed.step, steps.Break)
+        assert resumed.session_dir == folder and isinstance(resumed.step, steps.WelcomeBack)
+        resumed.answer(None)  # the welcome-back notice, then the break where it stopped
+        assert isinstance(resumed.step, steps.Break)
         play_through(resumed, SimulatedDriver(study.model, person, seed=1))  # the next mission starts afresh
     finally:
         resumed.close()

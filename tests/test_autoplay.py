@@ -115,6 +115,9 @@ def test_interrupted_autoplay_resumes_to_the_same_session(tmp_path: Path, refere
     second = play_participant(task(tmp_path, hands="mouse"))
     assert second.resumed and second.completed
     assert Path(second.session_dir) == session_dir  # the same folder, finished
+    log = [json.loads(line) for line in (session_dir / "events.jsonl").read_text().splitlines()]
+    assert [e["kind"] for e in log].count("welcome_back") == 1  # the bot went on from the resume notice
+    assert [e["cause"] for e in log if e["kind"] == "interruption"] == ["suspended"]
     got = values(session_dir)
     for name in ("trials", "missions", "questionnaires"):
         assert got[name] == reference[name], name

@@ -144,5 +144,5 @@ def test_a_session_of_schema_version_3_has_no_environment_and_still_resumes_and_
 
 def test_the_codebook_says_schema_version_4_brought_the_environment():
     book = schema.codebook()
-    assert book["schema_version"] == schema.SCHEMA_VERSION == 4
+    assert book["schema_version"] == schema.SCHEMA_VERSION >= 4
     assert "environment" in book["changes"]["4"] and "environment" not in book["changes"]["3"]

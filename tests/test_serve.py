@@ -181,8 +181,11 @@ async def test_browser_session_is_recorded_and_a_closed_tab_resumes(server) -> N
             tab = Tab(ws)
             await tab.expect("participant ID")
             await tab.press("W01", "enter")
+            await tab.expect("You are at mission 1 of 3, site 2 of")  # the welcome-back notice comes first
+            await tab.press("enter")
             await tab.expect("Drone scan of site 2")
             assert [e["at_step"] for e in events(sessions) if e["kind"] == "resume"] == [["site", 1, 2]]
+            assert [e["step"] for e in events(sessions) if e["kind"] == "interruption"] == [["site", 1, 2]]
     assert len(list(sessions.glob("real/*/session.json"))) == 1
 
 

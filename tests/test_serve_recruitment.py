@@ -121,6 +121,8 @@ async def test_a_prolific_link_plays_resumes_withdraws_with_its_code_and_is_refu
             assert status == 200 and ws_url
             async with http.ws_connect(f"{ws_url}?width=100&height=30") as ws:
                 tab = PanelTab(ws)
+                await tab.expect("You are at the start of the study.")  # the welcome-back notice first
+                await tab.press("enter")
                 await tab.expect("Page 1 of 4")
                 assert len(sessions_of(tmp_path)) == 1
                 await tab.press("ctrl+c")

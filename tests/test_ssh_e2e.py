@@ -285,6 +285,8 @@ def test_dropped_connection_leaves_a_resumable_session(participant) -> None:
     assert [(r["participant_id"], r["mission"], r["site"]) for r in rows] == [("P07", "1", "1")]
 
     c2 = connect()  # the same key again: the same session continues where it stopped
+    c2.expect("You are at mission 1 of 3, site 2 of")  # after the welcome-back notice
+    c2.press("enter")
     c2.expect("Drone scan of site 2")
     resume = [e for e in events(sessions) if e["kind"] == "resume"]
     assert resume and resume[-1]["at_step"] == ["site", 1, 2]

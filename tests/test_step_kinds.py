@@ -41,7 +41,7 @@ def test_the_plan_is_the_data_contracts_sequence_of_keys():
 
 def test_every_kind_is_planned_once_per_place_and_names_are_unique():
     planned = plan(tiny_study(2))
-    assert {p.kind.name for p in planned} == {k.name for k in SEQUENCE}
+    assert {p.kind.name for p in planned} == {k.name for k in SEQUENCE if k.scope is not Scope.ON_RESUME}
     assert len({k.name for k in SEQUENCE}) == len(SEQUENCE)
     assert len({p.key for p in planned}) == len(planned)
     with pytest.raises(ValueError, match="unique"):
@@ -187,7 +187,8 @@ class WelcomeBackKind(StepKind):
 
 
 def test_an_on_resume_kind_is_shown_before_the_resumed_step_and_never_replayed(tmp_path, monkeypatch):
-    monkeypatch.setattr(step_kinds, "SEQUENCE", (*SEQUENCE, WelcomeBackKind()))
+    planned_only = tuple(k for k in SEQUENCE if k.scope is not Scope.ON_RESUME)  # the toy in place of the real one
+    monkeypatch.setattr(step_kinds, "SEQUENCE", (*planned_only, WelcomeBackKind()))
     now = [0.0]
     study = tiny_study(3)
     ref = Protocol.start(study, tmp_path / "ref", "W1", "sim", order=1)
@@ -225,5 +226,6 @@ def test_an_on_resume_kind_needs_an_event_of_its_own():
     class Clash(WelcomeBackKind):
         event = "outcome"
 
+    planned_only = tuple(k for k in SEQUENCE if k.scope is not Scope.ON_RESUME)
     with pytest.raises(ValueError, match="on-resume"):
-        plan(tiny_study(2), (*SEQUENCE, Clash()))
+        plan(tiny_study(2), (*planned_only, Clash()))

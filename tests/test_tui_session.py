@@ -38,7 +38,7 @@ async def play_step(pilot, app) -> None:
         await pilot.press("right", "right", "enter")
     elif isinstance(step, steps.Site):
         await pilot.press("y" if step.recommendation == 1 else "n")
-    elif isinstance(step, (steps.Outcome, steps.Break)):
+    elif isinstance(step, (steps.Outcome, steps.Break, steps.WelcomeBack)):
         await pilot.press("enter")
     elif isinstance(step, steps.Questionnaire):
         for widget in screen.query("TrustSlider, RadioSet"):

@@ -47,3 +47,8 @@ def test_snapshot_pilot_stop_dialog_80x24(snap_compare) -> None:
     """Pilot mode's Ctrl+C: continue, save and quit, withdraw — all three on one row at 80×24."""
     between = steps.Break(1, 3, "Take a short break. Press Continue when you are ready.")
     assert snap_compare(PreviewApp(between, pilot=True), press=["ctrl+c"], terminal_size=(80, 24))
+
+
+def test_snapshot_welcome_back_80x24(snap_compare) -> None:
+    """A resumed session's first screen: where it goes on."""
+    assert snap_compare(PreviewApp(steps.WelcomeBack("site", 2, 3, 14, 40)), terminal_size=(80, 24))

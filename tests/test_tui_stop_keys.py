@@ -49,7 +49,7 @@ async def test_pilot_ctrl_c_offers_save_and_quit_which_leaves_the_session_resuma
     assert _report(app, "pilot") == 0  # the researcher is told how to resume (a new `pilot` names a new ID)
     assert capsys.readouterr().out.strip().endswith("(saved; to resume it, run the same command with --participant R1)")
     resumed = Protocol.start(study, tmp_path, "R1", "pilot")  # the lock was let go; the same ID resumes
-    assert resumed.session_dir == session and isinstance(resumed.step, steps.Site)
+    assert resumed.session_dir == session and resumed.step == steps.WelcomeBack("site", 1, 3, 1, 3)
     resumed.close()
 
 

@@ -128,7 +128,8 @@ async def test_no_untranslated_string_in_dialogs_searches_guards_and_refusals(tm
     rating = steps.TrustRating(steps.MissionHeader(1, 3, practice=True), 1, 1, "ƥ", "ĺ", "ŕ", 2, 0.6, None, 0,
                                False, 6.7)
     withdrawn = steps.End("P01_abc123", False, text("end.withdrawn"))
-    for step in (site, searching, rating, withdrawn):
+    welcome = steps.WelcomeBack("site", 2, 3, 14, 40)  # a resumed session's first screen
+    for step in (site, searching, rating, withdrawn, welcome):
         app = PreviewApp(step, text=text)
         async with app.run_test(size=SIZE) as pilot:
             await pilot.pause()

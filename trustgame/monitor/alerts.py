@@ -113,7 +113,7 @@ def _aborted(row: SessionRow, events: Sequence[Mapping[str, Any]], now: datetime
 
 
 CAUSE_WORDS = {"too_small": "the window was too small", "withdraw_dialog": "the withdraw dialog was open",
-               "stopped": "the game was stopped (Ctrl+Z)"}
+               "stopped": "the game was stopped (Ctrl+Z)", "suspended": "away (the session was suspended)"}
 """Short words for each of ``schema.INTERRUPTION_CAUSES`` (a cause not known is shown as logged)."""
 
 

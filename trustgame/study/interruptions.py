@@ -7,6 +7,9 @@ when it ends; the mission clock stands still meanwhile; and every answer records
 time, how many seconds of its response window were interrupted (``interrupted_s``). Response times are
 not corrected: the analysis decides what to do with ``rt_s − interrupted_s`` (the codebook says so).
 
+A session that was left and resumed is one ``suspended`` interruption, logged by the welcome-back step
+(``step_kinds.WelcomeBackKind``) when the participant goes on: from :func:`left_at` until then.
+
 Two interruptions at once (a dialog open while the window is too small) are two events, but their
 seconds count once: :class:`Interruptions` adds up the time *anything* was open. An interruption still
 open when the step is answered goes on into the next step's window.
@@ -14,6 +17,7 @@ open when the step is answered goes on into the next step's window.
 
 from __future__ import annotations
 
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -71,3 +75,18 @@ class Interruptions:
         self.window_start, self._covered_s = t, 0.0
         if self._since is not None:
             self._since = t
+
+
+def left_at(events: Sequence[dict[str, Any]], answer_kinds: Collection[str]) -> str | None:
+    """When the participant last left a session being resumed (UTC), from its log (``events``, before the
+    resume's own): the first ``suspend`` after their last answer (to a planned step or an on-resume notice);
+    after a kill, which logs nothing, the last event its process logged. None for an empty log."""
+    last = max((i for i, e in enumerate(events) if e.get("kind") in answer_kinds and "key" in e), default=-1)
+    before: dict[str, Any] | None = events[last] if last >= 0 else None
+    for event in events[last + 1:]:
+        if event.get("kind") == "suspend":
+            return str(event.get("utc"))
+        if event.get("kind") == "resume":  # a resumed process that was killed before any answer
+            break
+        before = event
+    return None if before is None else str(before.get("utc"))

@@ -37,7 +37,7 @@ from trustgame import __version__
 from trustgame.engine import generate_mission
 from trustgame.study import assignment, environment, integrity, participants, schema, step_kinds, steps
 from trustgame.study.config import StudyConfig
-from trustgame.study.interruptions import Interruptions, Opened
+from trustgame.study.interruptions import Interruptions, Opened, left_at
 from trustgame.study.reader import SessionInfo, read_event_log, read_table
 from trustgame.study.recorder import SessionRecorder
 from trustgame.study.session_state import SessionState
@@ -193,6 +193,7 @@ class Protocol:
         proto._interludes = [] if proto.finished else step_kinds.on_resume(study, proto._kinds)
         if proto._interludes:  # shown first, with the mission clock paused
             ms, proto._state.resumed_at = proto._state.mission, current.key if current else None
+            proto._state.left_utc = left_at(events, {k.event for k in proto._kinds})
             proto._resumed = (proto._step, ms is not None and ms.clock.running)
             if ms is not None:
                 ms.clock.pause()

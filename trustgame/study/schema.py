@@ -18,7 +18,7 @@ from typing import Any
 from trustgame.engine.config import STRATEGIES
 from trustgame.study.timestamps import parse_utc
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 """Bumped whenever a column is added, removed or changes meaning (:data:`SCHEMA_CHANGES` says what each did)."""
 
 SCHEMA_CHANGES: dict[int, str] = {
@@ -28,10 +28,11 @@ SCHEMA_CHANGES: dict[int, str] = {
         "time stamp; events: interruption, and interrupted_s in every answer."),
     4: ("session.json: environment (transport, terminal, platform, checkout) and numba in versions; events: resize, "
         "and the resume event's environment."),
+    5: "events: welcome_back (the notice a resumed session shows first) and the suspended interruption.",
 }
 """The changelog of the data contract: what each schema version added or changed."""
 
-READABLE_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3, 4)
+READABLE_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3, 4, 5)
 """Versions this version reads, verifies and resumes: a session keeps the columns of the version that
 created it (:func:`csv_columns`)."""
 
@@ -374,7 +375,11 @@ EVENT_TYPES: dict[str, str] = {
                "process showed it at this size; the first size is session.json's environment.terminal_size"),
     "belief": "The agent's internal state after an update after each site (wh_mean, theta, trust_estimate)",
     "start": "A new session started (order_index, strategy_order)",
-    "suspend": "The process stopped mid-session (signal, closed window or connection); resumable",
+    "suspend": ("The process stopped mid-session (signal, closed window or connection, or a pilot's \"save and "
+                "quit\"); resumable"),
+    "welcome_back": ("The participant went on from the \"welcome back — you are at mission M, site S\" notice a resumed "
+                     "session shows first (key [\"welcome_back\"], value null, rt_s); never replayed. The step it "
+                     "resumed at is timed anew from when it is shown again"),
     "abort": "An interrupted session was not resumed within the study's resume limit; data kept",
     "interruption": ("Something took the step away from the participant, logged when it ended: cause (see "
                      "interruption_causes), start_utc, end_utc, duration_s, step (the key of the step shown when "
@@ -406,6 +411,9 @@ INTERRUPTION_CAUSES: dict[str, str] = {
     "too_small": "The window was smaller than 80×24: the \"please enlarge\" notice covered the step",
     "withdraw_dialog": "The withdraw dialog (Ctrl+C / Ctrl+Q) was open over the step",
     "stopped": "The process was stopped (Ctrl+Z in pilot mode, or SIGTSTP) until it was continued (fg)",
+    "suspended": ("The session was left (suspend event; after a kill, its last event) and resumed: until the "
+                  "participant went on from the welcome-back notice (its welcome_back event). step: where it "
+                  "resumed; duration_s from the UTC times (two processes' monotonic clocks are not comparable)"),
 }
 """Values of an ``interruption`` event's ``cause`` (the issue tracker called it the interruption's kind;
 ``kind`` is every event's type field here)."""

@@ -135,6 +135,7 @@ class SessionState:
         self.mission: MissionState | None = None
         self.practice: PracticeState | None = None
         self.resumed_at: tuple[Any, ...] | None = None  # the key a resume continues at (for on-resume steps)
+        self.left_utc: str | None = None  # when the participant left the session a resume continues (ditto)
         self.replaying = False
         self.answer_utc = ""
         """When the answer being committed was logged (its event's ``utc``): the time rows record, so a

@@ -76,7 +76,7 @@ class SimulatedDriver:
                                           sum(map(ord, step.instrument)), 1)
             return {it.item_id: (self._item_answer(it, answers.get(it.item_id, 0), check_rng), None)
                     for it in step.items}
-        return None  # Instructions, Outcome, Break: acknowledge
+        return None  # Instructions, Outcome, Break, WelcomeBack: acknowledge
 
     def _item_answer(self, item: steps.QuestionItem, answer: int, rng: np.random.Generator) -> int:
         """The simulated answer as this participant gives it to ``item``: turned round when reverse-keyed,

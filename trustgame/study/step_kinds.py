@@ -19,7 +19,8 @@ Kinds with scope ``ON_RESUME`` are not in the plan: they are shown when a sessio
 step it resumed at (``SessionState.resumed_at``), with the mission clock paused; their answers are
 logged under an event of their own and never replayed.
 
-**Adding a kind** (a resume notice, a completion-code screen, a post-study questionnaire …):
+**Adding a kind** (a completion-code screen, a post-study questionnaire …; :class:`WelcomeBackKind` was added
+this way):
 
 - write a view-model dataclass in ``steps.py`` saying what its answer is;
 - write a ``StepKind`` subclass here with ``name`` (the first element of its keys), ``event`` (the
@@ -60,6 +61,7 @@ from trustgame.study.integrity import close
 from trustgame.study.questionnaires import Instrument
 from trustgame.study.session_state import PracticeState, SessionState
 from trustgame.study.storage import dumps
+from trustgame.study.timestamps import parse_utc
 
 Key = tuple[Any, ...]
 """A step's identity: ("consent",), ("site", mission, site), ("questionnaire", mission, index), …"""
@@ -477,11 +479,38 @@ class BreakKind(StepKind):
                            text=state.study.texts.break_text)
 
 
+# -- when a session resumes ----------------------------------------------------------------------------
+class WelcomeBackKind(StepKind):
+    """"Welcome back — you are at mission M, site S", before the step a resumed session stopped at.
+    Answering it logs the ``suspended`` interruption: from when the participant left the session
+    (``SessionState.left_utc``) until they are back at it."""
+
+    name, event, scope = "welcome_back", "welcome_back", Scope.ON_RESUME
+    _PLACES: ClassVar[dict[Scope, steps.Place]] = {
+        Scope.SESSION_START: "start", Scope.MISSION_START: "before_sites", Scope.SITE: "site",
+        Scope.MISSION_END: "after_sites", Scope.SESSION_END: "after_sites"}
+
+    def view(self, state: SessionState, key: Key) -> steps.Step:
+        at = state.resumed_at or ("consent",)
+        kind = next((k for k in SEQUENCE if k.name == at[0]), ConsentKind())
+        place = "practice" if isinstance(kind, _PracticeKind) else self._PLACES[kind.scope]
+        in_mission = place in ("before_sites", "site", "after_sites") and len(at) > 1
+        return steps.WelcomeBack(place=place, mission=at[1] if in_mission else None, n_missions=state.study.missions,
+                                 site=at[2] if place == "site" else None, n_sites=state.study.model.n_sites)
+
+    def commit(self, state: SessionState, key: Key, value: Any, rt: float | None) -> None:
+        start, end = parse_utc(state.left_utc), parse_utc(state.answer_utc)
+        if start is not None and end is not None:
+            state.log("interruption", cause="suspended", start_utc=state.left_utc, end_utc=state.answer_utc,
+                      duration_s=max(0.0, (end - start).total_seconds()), step=list(state.resumed_at or ()))
+
+
 SEQUENCE: tuple[StepKind, ...] = (
     ConsentKind(), InstructionsKind(), PracticeSiteKind(), PracticeOutcomeKind(), PracticeRatingKind(),
     PreferenceKind(), InitialTrustKind(),
     SiteKind(), OutcomeKind(), RatingKind(),
     QuestionnaireKind(), BreakKind(),
+    WelcomeBackKind(),
 )
 """Every step kind, in session order within each scope (the study decides how often each appears)."""
 

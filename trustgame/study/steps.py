@@ -167,6 +167,25 @@ class Break:
     text: str
 
 
+Place = Literal["start", "practice", "before_sites", "site", "after_sites"]
+"""Where in the session a step is (what the welcome-back notice tells a returning participant)."""
+
+
+@dataclass(frozen=True)
+class WelcomeBack:
+    """Shown first when a session resumes, before the step it stopped at. Answer: ``None``.
+
+    ``place`` says where that step is: ``start`` (consent, instructions), ``practice``, ``before_sites``
+    (mission ``mission``'s preference and first trust rating), ``site`` (site ``site`` of ``mission``)
+    or ``after_sites`` (its questionnaires, the break)."""
+
+    place: Place
+    mission: int | None
+    n_missions: int
+    site: int | None
+    n_sites: int
+
+
 @dataclass(frozen=True)
 class End:
     """The session is over (completed or withdrawn). No answer."""
@@ -178,4 +197,5 @@ class End:
     """The way back to a recruitment panel (completion code, URL), for a session that came from one."""
 
 
-Step = Consent | Instructions | Preference | InitialTrust | Site | Outcome | TrustRating | Questionnaire | Break | End
+Step = (Consent | Instructions | Preference | InitialTrust | Site | Outcome | TrustRating | Questionnaire | Break
+        | WelcomeBack | End)

@@ -45,6 +45,7 @@ from trustgame.engine import Participant
 from trustgame.study import steps
 from trustgame.study.protocol import Protocol
 from trustgame.study.simdriver import SimulatedDriver, participant_record
+from trustgame.study.step_kinds import SEQUENCE, replayed_events
 from trustgame.tui.app import TrustGameApp, make_app
 from trustgame.tui.screens import InstructionsScreen, StepScreen
 from trustgame.tui.textual_compat import button_shows_press, highlighted_radio, mouse_down_widget, mouse_event
@@ -427,7 +428,7 @@ async def enter_answer(hands: Hands, screen: StepScreen, value: Any) -> None:
             await hands.press("enter")
     elif isinstance(step, steps.Questionnaire):
         await fill_questionnaire(hands, screen, value)
-    elif isinstance(step, steps.Break):
+    elif isinstance(step, (steps.Break, steps.WelcomeBack)):
         if hands.use_mouse():
             await hands.click(screen.query_one("#continue", Button))
         else:
@@ -493,8 +494,9 @@ async def play_app(hands: Hands, driver: SimulatedDriver, *, stop_after: int | N
 
 # -- driver state on resume ------------------------------------------------------------------------
 def _answers(log: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The answer events of a session log (every answer event carries the step key and its value)."""
-    return [e for e in log if "key" in e and "value" in e]
+    """The answers to planned steps in a session log (not to an on-resume notice such as welcome back)."""
+    kinds = replayed_events(SEQUENCE)
+    return [e for e in log if e.get("kind") in kinds and "key" in e and "value" in e]
 
 
 def _same_answer(recorded: Any, given: Any) -> bool:

@@ -12,6 +12,7 @@ from trustgame.tui.screens.questionnaire import QuestionnaireScreen
 from trustgame.tui.screens.rating import InitialTrustScreen, PreferenceScreen, TrustRatingScreen
 from trustgame.tui.screens.site import SiteScreen
 from trustgame.tui.screens.text_steps import BreakScreen, ConsentScreen, EndScreen, InstructionsScreen
+from trustgame.tui.screens.welcome_back import WelcomeBackScreen
 
 SCREEN_FOR_STEP: dict[type, type[StepScreen]] = {
     steps.Consent: ConsentScreen,
@@ -23,6 +24,7 @@ SCREEN_FOR_STEP: dict[type, type[StepScreen]] = {
     steps.TrustRating: TrustRatingScreen,
     steps.Questionnaire: QuestionnaireScreen,
     steps.Break: BreakScreen,
+    steps.WelcomeBack: WelcomeBackScreen,
     steps.End: EndScreen,
 }
 

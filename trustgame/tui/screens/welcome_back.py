@@ -1,0 +1,53 @@
+"""The notice a resumed session shows first: where the participant is, and that nothing was lost."""
+
+from __future__ import annotations
+
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Center, VerticalScroll
+from textual.widgets import Button, Label
+
+from trustgame.study.steps import WelcomeBack
+from trustgame.study.ui_text import UIText
+from trustgame.tui.screens.base import StepScreen
+
+_WHERE = {"start": "welcome_back.start", "practice": "welcome_back.practice",
+          "before_sites": "welcome_back.before_sites", "site": "welcome_back.site",
+          "after_sites": "welcome_back.after_sites"}
+"""The UI text entry that says where the session goes on, per :data:`~trustgame.study.steps.Place`."""
+
+
+def where_text(t: UIText, step: WelcomeBack) -> str:
+    """"You are at mission 2 of 3, site 14 of 40." (or before / after a mission's sites, the practice site …)"""
+    return t(_WHERE[step.place], mission=step.mission, missions=step.n_missions, site=step.site, sites=step.n_sites)
+
+
+class WelcomeBackScreen(StepScreen):
+    """Shown before the step a resumed session stopped at; Continue (or Enter) goes on to it. The mission
+    clock stands still meanwhile, and the step's response time starts when it is shown again."""
+
+    TITLE_KEY = "top.welcome_back"
+    step: WelcomeBack
+
+    def key_bindings(self) -> list[Binding]:
+        return [Binding("enter", "done", self.t("welcome_back.key_continue"), key_display=self.key_display("enter"),
+                        priority=True)]
+
+    def compose_body(self) -> ComposeResult:
+        with VerticalScroll(id="body", classes="text-page"):
+            yield Label(self.t("welcome_back.headline"), id="welcome-headline", classes="prompt")
+            yield Label(where_text(self.t, self.step), id="welcome-where", classes="prompt")
+            yield Label(self.t("welcome_back.saved"), id="welcome-saved", classes="context")
+        with Center(classes="buttons"):
+            yield Button(self.t("welcome_back.continue"), id="continue", variant="primary")
+
+    def on_mount(self) -> None:
+        self.query_one("#continue", Button).focus()
+
+    def action_done(self) -> None:
+        self.answer(None)
+
+    @on(Button.Pressed, "#continue")
+    def pressed(self) -> None:
+        self.answer(None)

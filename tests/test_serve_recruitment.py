@@ -128,7 +128,7 @@ async def test_a_prolific_link_plays_resumes_withdraws_with_its_code_and_is_refu
                 await tab.press("ctrl+c")
                 await tab.expect("withdraw")
                 await tab.press("tab", "enter")  # the dialog's "withdraw" button
-                await tab.expect("Your completion code: W1THDR")
+                await tab.expect("Your code for the study panel: W1THDR")
                 redirect = await tab.expect_text_message("open_url", timeout=10)
                 assert redirect == {"url": f"https://panel.example/return?code=W1THDR&who={PID}", "new_tab": False}
             info = json.loads(sessions_of(tmp_path)[0].read_text())
@@ -177,6 +177,21 @@ async def test_a_completed_participant_is_refused_politely_with_their_completion
     assert status == 403 and ws_url is None
     assert "You have already completed this study" in page and "Your completion code: C0DE42" in page
     assert len(sessions_of(tmp_path)) == 1
+
+
+def test_check_says_what_a_panel_link_does_and_what_goes_back(tmp_path, capsys) -> None:
+    from trustgame.cli import main
+
+    assert main(["check", str(study_file_with(tmp_path, {"recruitment.preset": '"prolific"'}))]) == 0
+    out = capsys.readouterr().out
+    assert "recruitment  prolific: participant ID = <PROLIFIC_PID>, keeps STUDY_ID, SESSION_ID" in out
+    assert "completion  nothing handed back to the panel (set completion_code)" in out
+    assert main(["check", str(study_file_with(tmp_path, PANEL))]) == 0
+    out = capsys.readouterr().out
+    assert "completion  code C0DE42, link https://app.prolific.com/submissions/complete?cc=C0DE42, redirect after 1 s" in out
+    assert main(["check", str(study_file_with(tmp_path, {"recruitment.preset": '"prolific"',
+                                                         "recruitment.id_prefix": '"-p"'}))]) == 1
+    assert "recruitment.id_prefix: must be" in capsys.readouterr().out
 
 
 def test_the_prolific_preset_alone_is_a_complete_recruitment_table(tmp_path) -> None:

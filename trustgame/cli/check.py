@@ -81,7 +81,25 @@ def summary(cfg) -> str:
     limit = cfg.exclusions.max_failed_checks
     lines.append("exclusions   incomplete session, failed verification"
                  + (f", failed attention checks (more than {limit})" if limit is not None else ""))
+    if cfg.recruitment is not None:
+        lines += recruitment_lines(cfg.recruitment)
     return "\n".join(lines)
+
+
+def recruitment_lines(rec) -> list[str]:
+    """What a panel link does, and what the panel gets back (said plainly when nothing is handed back)."""
+    kept = ", ".join(rec.keep) if rec.keep else "no other parameters"
+    lines = [f"recruitment  {rec.panel}: participant ID = {rec.id_prefix or ''}<{rec.id_param}>, keeps {kept}"]
+    for what, completed in (("completion", True), ("withdraw", False)):
+        handoff = rec.handoff(completed, "<participant>", {"params": {rec.id_param: f"<{rec.id_param}>"}})
+        if handoff is None:
+            lines.append(f"  {what:<11} nothing handed back to the panel"
+                         + (" (set completion_code)" if completed else ""))
+            continue
+        lines.append(f"  {what:<11} code {handoff.code or '(none)'}"
+                     + (f", link {handoff.url}" if handoff.url else "")
+                     + (f", redirect after {handoff.redirect_s:g} s" if handoff.redirect_s is not None else ""))
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:

@@ -196,7 +196,8 @@ class EndScreen(StepScreen):
             yield Label(self.t("end.code", code=self.step.participant_code), id="participant-code", classes="code")
             handoff = self.step.handoff
             if handoff is not None and handoff.code:
-                yield Label(self.t("end.completion_code", code=handoff.code), id="completion-code", classes="code")
+                entry = "end.completion_code" if self.step.completed else "end.withdraw_code"
+                yield Label(self.t(entry, code=handoff.code), id="completion-code", classes="code")
             if handoff is not None and handoff.url:
                 yield Markdown(self.t("end.completion_link", url=handoff.url), id="completion-link")
             if handoff is not None and handoff.redirect_s is not None and self.app.is_web:

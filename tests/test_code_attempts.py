@@ -47,6 +47,7 @@ async def test_a_wrong_code_locks_the_entry_screen_for_a_second(tmp_path) -> Non
                        allowed_ids=frozenset({"P07"}))
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
+        before_code = time.monotonic()  # the hold starts after this, so it ends ≥ 1 s after it
         await type_code(pilot, app, "P08")
         assert "not on this study's list" in error_text(app) and "try again in 1 s" in error_text(app)
         field = app.screen.query_one("#participant-id")
@@ -54,11 +55,10 @@ async def test_a_wrong_code_locks_the_entry_screen_for_a_second(tmp_path) -> Non
         await pilot.press("enter", "enter")  # hammering Enter during the wait is not another attempt
         await pilot.pause()
         assert app.wrong_codes == 1
-        started = time.monotonic()
         while field.disabled:
-            assert time.monotonic() - started < 5, "the entry screen never took codes again"
-            await asyncio.sleep(0.05)
-        assert time.monotonic() - started > 0.7  # about 1 s from the wrong code
+            assert time.monotonic() - before_code < 10, "the entry screen never took codes again"
+            await asyncio.sleep(0.02)
+        assert time.monotonic() - before_code >= 1.0
         await type_code(pilot, app, "P07")
         assert app.protocol is not None and app.protocol.participant_id == "P07"
 

@@ -45,7 +45,7 @@ def test_bernoulli_threat_rate_option():
 
 def test_batch_and_single_participant_simulators_agree_exactly():
     pop = reference_population(human_wh_dist="beta:2,2").with_(kappa_median=0.5, kappa_log_sd=0.6, trust_jitter=0.3,
-                                                               rating_noise=9.0)
+                                                               mission_jitter=0.4, rating_noise=9.0)
     people = sample_participants(4, seed=11, population=pop)
     missions = [generate_mission(CFG, 11, j) for j in (1, 2, 3)]
     rows = [(p, s, missions[j]) for p in people for j, s in enumerate(STRATEGIES)]

@@ -173,6 +173,10 @@ class StudyBatchResult:
     final_health: np.ndarray
     time_spent: np.ndarray
     final_wh_mean: np.ndarray
+    latent_mean_trust: np.ndarray
+    """The participants' own trust (latent, before the slider's noise) averaged over the sites, 0..1."""
+    latent_end_trust: np.ndarray
+    """Their own trust after the last site, 0..1."""
     questionnaires: dict[str, np.ndarray]
     """Instrument id → (P, 3) scale score: the mean of its scored items' answers."""
 
@@ -245,7 +249,8 @@ def simulate_study_replicates(config: ModelConfig, n_participants: int, seeds: S
     run = run_missions(config, rows_strategy, rows_mission, humans)
     per_row = {"agreements": run.agreements, "mean_trust_01": run.mean_trust_01, "end_trust_01": run.end_trust_01,
                "final_health": run.health[:, -1], "time_spent": run.time_units[:, -1],
-               "final_wh_mean": run.final_wh_mean}
+               "final_wh_mean": run.final_wh_mean, "latent_mean_trust": humans.latent_mean_trust,
+               "latent_end_trust": humans.trust}
     scores = {instrument: humans.questionnaire(instrument, items).mean(axis=1) for instrument, items in questionnaires}
     column = np.array([STRATEGIES.index(s) for s in rows_strategy])
     return [_study_result(people, orders, per_row, scores, column, slice(start, start + len(people) * n_pos))

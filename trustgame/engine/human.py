@@ -14,6 +14,7 @@ identically alone or inside any batch and no random generator is constructed per
 
 from __future__ import annotations
 
+import math
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -28,6 +29,8 @@ from trustgame.engine.rewards import performance
 
 _POPULATION_STREAM = 0x504F5055  # "POPU"
 _QUESTIONNAIRE_STREAM = 0x51554553  # "QUES"
+_MISSION_COUNTER = 0x7FFFFFFF
+"""The counter c1 of a mission's own draws (its start of trust): above any site's, below any instrument's."""
 _TRAITS = 7
 """Uniforms per participant: which fit, w_h, four jitter normals, κ."""
 
@@ -111,8 +114,14 @@ class HumanBatch:
         self.kappa = np.array([config.kappa if p.kappa is None else p.kappa for p in participants], float)
         self.index = [p.index for p in participants]
         self.seeds = [int(s) for s in seeds]
-        self.keys = stream_keys(self.seeds, self.index, positions, compiled)
+        self.positions = [int(m) for m in positions]
+        self.keys = stream_keys(self.seeds, self.index, self.positions, compiled)
         rows = self.wh.shape[0]
+        if population.mission_jitter > 0:  # each mission's own start: α₀, β₀ × exp(σ·z), z from the row's stream
+            z = _normals(self.keys, _MISSION_COUNTER, 2, compiled)
+            sd = population.mission_jitter
+            factors = [[math.exp(sd * float(v)) for v in zz] for zz in z]  # per element, the same in any batch
+            self.params[:, :2] *= np.asarray(factors, float).reshape(rows, 2)
         self.noise = np.full(rows, population.rating_noise)
         self.successes = np.zeros(rows)
         self.failures = np.zeros(rows)
@@ -171,31 +180,48 @@ class HumanBatch:
         self.failures = self.failures + (1 - p)
         return self._draw_trust()
 
+    @property
+    def latent_mean_trust(self) -> np.ndarray:
+        """Each row's own (latent, unrated) trust averaged over the sites so far."""
+        mean: np.ndarray = self.trust_sum / max(self.n_ratings - 1, 1)
+        return mean
+
     def experienced_trust(self) -> np.ndarray:
         """x = (1 − λ)·(mean trust over the sites so far) + λ·(trust now): what the questionnaires reflect."""
-        lam = self.population.experienced_end_weight
-        mean = self.trust_sum / max(self.n_ratings - 1, 1)
-        experienced: np.ndarray = (1.0 - lam) * mean + lam * self.trust
-        return experienced
+        return experienced_trust(self.latent_mean_trust, self.trust, self.population.experienced_end_weight)
 
     def questionnaire(self, instrument: str, items: Sequence[ItemScale]) -> np.ndarray:
         """(R, items) answers to an instrument's scored items, in order, from the experienced trust (before a
         reverse-keyed item is turned round: the answer as the construct's score)."""
-        c1 = _instrument_counter(instrument)
-        rows = self.wh.shape[0]
-        person_keys = stream_keys(self.seeds, self.index, [0] * rows, self.compiled)
-        person_z = self._normals(person_keys, c1, 1)[:, 0]
-        item_z = self._normals(self.keys, c1, len(items))
+        person_z, item_z = questionnaire_normals(self.seeds, self.index, self.positions, instrument, len(items),
+                                                 self.compiled)
         return answer_items(self.population, instrument, items, self.experienced_trust(), person_z, item_z)
 
-    def _normals(self, keys: tuple[np.ndarray, np.ndarray], c1: int, n: int) -> np.ndarray:
-        out = np.zeros((keys[0].shape[0], n))
-        if self.compiled:
-            kernels.compiled().normal_rows(keys[0], keys[1], c1, 0, out)
-            return out
-        rows = out.tolist()
-        kernels.normal_rows(keys[0].tolist(), keys[1].tolist(), c1, 0, rows)
-        return np.asarray(rows, float).reshape(out.shape)
+
+def experienced_trust(mean: np.ndarray, end: np.ndarray, end_weight: float) -> np.ndarray:
+    """x = (1 − λ)·mean + λ·end, the trust a questionnaire answer reflects (MODEL.md §8)."""
+    x: np.ndarray = (1.0 - end_weight) * mean + end_weight * end
+    return x
+
+
+def questionnaire_normals(seeds: Sequence[int], participants: Sequence[int], positions: Sequence[int],
+                          instrument: str, n_items: int, compiled: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The standard normals behind rows' answers to an instrument: (R,) person-level, from the
+    participant's own stream (the same in every mission), and (R, n_items) item-level, from the mission's."""
+    c1 = _instrument_counter(instrument)
+    rows = len(seeds)
+    person = _normals(stream_keys(seeds, participants, [0] * rows, compiled), c1, 1, compiled)[:, 0]
+    return person, _normals(stream_keys(seeds, participants, positions, compiled), c1, n_items, compiled)
+
+
+def _normals(keys: tuple[np.ndarray, np.ndarray], c1: int, n: int, compiled: bool) -> np.ndarray:
+    out = np.zeros((keys[0].shape[0], n))
+    if compiled:
+        kernels.compiled().normal_rows(keys[0], keys[1], c1, 0, out)
+        return out
+    rows = out.tolist()
+    kernels.normal_rows(keys[0].tolist(), keys[1].tolist(), c1, 0, rows)
+    return np.asarray(rows, float).reshape(out.shape)
 
 
 def answer_items(population: Population, instrument: str, items: Sequence[ItemScale], experienced: np.ndarray,

@@ -113,6 +113,9 @@ class Population:
     trust_clusters: tuple[str, ...]
     trust_jitter: float
     """SD of log(θ_simulated / θ_fitted), per component."""
+    mission_jitter: float
+    """SD of log(α₀, β₀ in a mission / the participant's own): how differently a person starts trusting
+    each new agent (each mission's own draw)."""
     rating_noise: float
     """SD of the slider's trial-level noise, in slider points (before rounding to its step)."""
     experienced_end_weight: float
@@ -126,7 +129,7 @@ class Population:
     def __post_init__(self) -> None:
         if self.kappa_median is not None and not self.kappa_median > 0:
             raise ValueError(f"rationality.median: must be > 0 (got {self.kappa_median!r})")
-        for name in ("kappa_log_sd", "trust_jitter", "rating_noise"):
+        for name in ("kappa_log_sd", "trust_jitter", "mission_jitter", "rating_noise"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name}: must be ≥ 0 (got {getattr(self, name)!r})")
         if not 0.0 <= self.experienced_end_weight <= 1.0:

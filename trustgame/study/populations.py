@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -179,9 +181,10 @@ def parse_population(data: Mapping[str, Any], path: Path) -> tuple[PopulationFil
     kappa_log_sd = p(rat, "log_sd", "rationality", _non_negative, "a standard deviation ≥ 0")
 
     td = c.table(dict(data), "trust_dynamics")
-    c.known_keys(td, "trust_dynamics", ("fits", "jitter"))
+    c.known_keys(td, "trust_dynamics", ("fits", "jitter", "mission_jitter"))
     fits_name, fits, clusters = _trust_fits(c, td, path.parent)
     jitter = p(td, "jitter", "trust_dynamics", _non_negative, "a standard deviation ≥ 0")
+    mission_jitter = p(td, "mission_jitter", "trust_dynamics", _non_negative, "a standard deviation ≥ 0")
 
     rt = c.table(dict(data), "ratings")
     c.known_keys(rt, "ratings", ("noise_sd",))
@@ -216,13 +219,13 @@ def parse_population(data: Mapping[str, Any], path: Path) -> tuple[PopulationFil
         prior = None if a is None or b is None else (a, b)
 
     calibration = c.table(dict(data), "calibration", required=False)
-    if not c.ok or weight is None or None in (kappa_median, kappa_log_sd, jitter, noise, end_weight) or not fits:
+    if not c.ok or weight is None or None in (kappa_median, kappa_log_sd, jitter, mission_jitter, noise, end_weight) or not fits:
         return None, c
     try:
         population = Population(name=name, health_weight=weight, kappa_median=kappa_median,
                                 kappa_log_sd=kappa_log_sd, trust_fits=tuple(fits),  # type: ignore[arg-type]
                                 trust_clusters=tuple(clusters), trust_jitter=jitter,  # type: ignore[arg-type]
-                                rating_noise=noise,  # type: ignore[arg-type]
+                                mission_jitter=mission_jitter, rating_noise=noise,  # type: ignore[arg-type]
                                 experienced_end_weight=end_weight, questionnaires=models,  # type: ignore[arg-type]
                                 informed_prior=prior)
     except ValueError as exc:
@@ -292,3 +295,74 @@ def item_scale(item: Any) -> ItemScale:
 def study_instruments(study: Any) -> list[tuple[str, list[ItemScale]]]:
     """The questionnaires a study asks after each mission, as (instrument id, its scored items' scales)."""
     return [(q.id, [item_scale(i) for i in q.scored_items]) for q in study.questionnaires]
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _is_section(v: Any) -> bool:
+    """A sub-table written as its own ``[section]`` (a parameter ``{ value, … }`` stays inline)."""
+    return isinstance(v, dict) and "value" not in v
+
+
+def dump_toml(data: Mapping[str, Any], header: str = "") -> str:
+    """A population file's text: the tables in order, parameters as inline tables, sub-tables as sections."""
+    out = [header.rstrip("\n") + "\n"] if header else []
+
+    def section(path: str, table: Mapping[str, Any]) -> None:
+        out.append(f"\n[{path}]\n")
+        for k, v in table.items():
+            if not _is_section(v):
+                out.append(f"{k} = {_toml_value(v)}\n")
+        for k, v in table.items():
+            if _is_section(v):
+                section(f"{path}.{k}", v)
+
+    for key, table in data.items():
+        section(key, table)
+    return "".join(out)
+
+
+def write_population(pf: PopulationFile, values: Mapping[str, float], calibration: Mapping[str, Any],
+                     path: Path | str) -> None:
+    """Write ``pf`` with new parameter values and a ``[calibration]`` table to ``path`` (a new file, or
+    one replaced atomically); the comment lines heading ``pf``'s file are kept and the trust fits are
+    referred to where they are."""
+    raw = json.loads(json.dumps(pf.raw))
+    for key, v in values.items():
+        node = raw
+        *parents, leaf = key.split(".")
+        for k in parents:
+            node = node[k]
+        node[leaf]["value"] = float(v)
+    raw["calibration"] = dict(calibration)
+    target = Path(path)
+    fits = (pf.path.parent / pf.trust_fits_file).resolve()
+    beside = target.resolve().parent / pf.trust_fits_file
+    if not (beside.is_file() and beside.read_bytes() == fits.read_bytes()):  # else refer to the one read
+        raw["trust_dynamics"]["fits"] = Path(os.path.relpath(fits, target.resolve().parent)).as_posix()
+    header = []
+    for line in pf.path.read_text(encoding="utf-8").splitlines():
+        if not line.startswith("#"):
+            break
+        header.append(line)
+    text = dump_toml(raw, "\n".join(header))
+    parsed, c = parse_population(tomllib.loads(text), target)
+    if parsed is None:  # never write a file that does not read back
+        raise StudyError(c.problems, target)
+    tmp = target.with_name(f".{target.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(target)

@@ -125,3 +125,30 @@ def test_power_cli_bad_distribution_is_one_line(tmp_path, capsys):
     assert main(["power", "--human-wh-dist", "gamma:1", "--reps", "1", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip()
     assert "human-wh-dist" in err and len(err.splitlines()) == 1
+
+
+def test_power_names_its_population_and_shows_the_calibration_error_beside_each_measure(tmp_path, capsys):
+    out = tmp_path / "pw"
+    assert main(["power", "--participants", "4", "--reps", "2", "--jobs", "1", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    md = (out / "power.md").read_text(encoding="utf-8")
+    assert "- population: default (assets/populations/default.toml)" in md
+    assert "- calibrated to: HRI 2024 Experiment 2" in md and "calibration error |" in md
+    errors = load_population().calibration["error"]
+    row = next(line for line in md.splitlines() if line.startswith("| Agreements"))
+    assert row.endswith(f"| {errors['agreements']:.2f} SD |")
+    assert "warning" not in captured.err
+
+
+def test_power_warns_when_its_population_has_no_calibration(tmp_path, capsys):
+    from trustgame.resources import assets_dir
+
+    out = tmp_path / "pw"
+    reference = assets_dir() / "populations" / "reference.toml"
+    assert main(["power", "--participants", "4", "--reps", "2", "--jobs", "1", "--population", str(reference),
+                 "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: population 'reference'" in err and "has no [calibration]" in err
+    md = (out / "power.md").read_text(encoding="utf-8")
+    assert "- calibrated to: nothing: an uncalibrated population (a model check)" in md
+    assert "calibration error |" not in md

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -106,6 +106,9 @@ class PowerResult:
     sizes: tuple[int, ...]
     reps: int
     settings: dict[str, object]
+    calibration_error: dict[str, float] = field(default_factory=dict)
+    """Per measure, how far the population's simulated means are from the human study it was calibrated
+    to (RMS over strategies of the miss in human SDs; the population file's ``[calibration.error]``)."""
 
 
 ROWS_PER_TASK = 2400
@@ -208,16 +211,25 @@ def power_markdown(result: PowerResult) -> str:
     lines += [f"- replicates per sample size: {result.reps}",
               (f"- detected = omnibus p < {ALPHA:g} (GG when Mauchly rejects) and Bonferroni post hoc "
                f"{STRATEGY_LABELS[ADAPTIVE]} > NL and {STRATEGY_LABELS[ADAPTIVE]} > NAL both p < {ALPHA:g}"), ""]
-    lines.append("| Measure | " + " | ".join(f"n = {n}" for n in result.sizes) + " |")
-    lines.append("|" + " --- |" * (len(result.sizes) + 1))
+    calibrated = bool(result.calibration_error)
+    lines.append("| Measure | " + " | ".join(f"n = {n}" for n in result.sizes) + " |"
+                 + (" calibration error |" if calibrated else ""))
+    lines.append("|" + " --- |" * (len(result.sizes) + 1 + calibrated))
     for m in measures:
         label = MEASURE_BY_KEY[m].label if m in MEASURE_BY_KEY else m
         cells = []
         for n in result.sizes:
             row = t[(t["measure"] == m) & (t["n"] == n)].iloc[0]
             cells.append(f"{row['power']:.2f} ± {row['se']:.2f}")
+        if calibrated:
+            err = result.calibration_error.get(m)
+            cells.append("—" if err is None else f"{err:.2f} SD")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines += ["", "Power ± binomial SE over the replicates.", "", "![Power curve](power_curve.png)", ""]
+    lines += ["", "Power ± binomial SE over the replicates."]
+    if calibrated:
+        lines.append("Calibration error: how far the population's simulated means are from the human study it was "
+                     "calibrated to — the root mean square over the strategies of the miss, in that study's SDs.")
+    lines += ["", "![Power curve](power_curve.png)", ""]
     return "\n".join(lines)
 
 
@@ -234,6 +246,8 @@ def power_figure(result: PowerResult, path) -> list:
         for i, m in enumerate(measures):
             d = t[t["measure"] == m].sort_values("n")
             label = MEASURE_BY_KEY[m].label if m in MEASURE_BY_KEY else m
+            if m in result.calibration_error:
+                label += f" (calibration error {result.calibration_error[m]:.2f} SD)"
             x = d["n"] + (i - (len(measures) - 1) / 2) * width
             ax.errorbar(x, d["power"], yerr=d["se"], color=style.SERIES_COLORS[i % len(style.SERIES_COLORS)],
                         marker=style.SERIES_MARKERS[i % len(style.SERIES_MARKERS)],
@@ -245,6 +259,7 @@ def power_figure(result: PowerResult, path) -> list:
         ax.set_xlabel("Participants")
         ax.set_ylabel("Power")
         ax.set_title(f"Adaptive learner (AL) above the non-learner (NL) and the non-adaptive learner (NAL)\n"
-                     f"{result.settings['prior']} prior, {result.reps} simulated studies per sample size")
-        ax.legend(loc="lower right")
+                     f"{result.settings['prior']} prior, {result.reps} simulated studies per sample size, "
+                     f"population {result.settings['population']}", fontsize="small")
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.17), ncol=2, fontsize="small", frameon=False)
         return style.save(fig, Path(path).with_suffix(""))

@@ -108,17 +108,22 @@ def add_population_arg(p: argparse.ArgumentParser) -> None:
 def load_population_arg(args: argparse.Namespace):
     """The population named by ``--population`` (or the default) with the command's model-check overrides
     (``--human-wh``, ``--human-wh-dist``, ``--human-kappa`` where the command has them)."""
-    from trustgame.study.populations import resolve_population
+    from trustgame.study.populations import load_population, resolve_population
     from trustgame.study.validation import StudyError
 
     path = getattr(args, "population", None)
     if path is not None and not Path(path).is_file():
         raise CliError(f"population file not found: {path}")
     try:
-        return resolve_population(path, human_wh=getattr(args, "human_wh", None),
-                                  human_wh_dist=getattr(args, "human_wh_dist", None),
-                                  human_kappa=getattr(args, "human_kappa", None))
+        population = resolve_population(path, human_wh=getattr(args, "human_wh", None),
+                                        human_wh_dist=getattr(args, "human_wh_dist", None),
+                                        human_kappa=getattr(args, "human_kappa", None))
     except StudyError as exc:
         raise CliError(f"invalid population:\n{exc}") from None
     except ValueError as exc:
         raise CliError(str(exc)) from None
+    if not load_population(path).calibrated:
+        print(f"warning: population {population.name!r} ({path or 'default'}) has no [calibration]: its simulated "
+              "participants are not fitted to people, so its power is a model check, not a sample size to "
+              "recruit (see trustgame calibrate)", file=sys.stderr)
+    return population

@@ -42,9 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from trustgame.analysis.power import power_curve, power_figure, power_markdown
     from trustgame.study.config import load_study
-    from trustgame.study.populations import study_instruments
+    from trustgame.study.populations import load_population, study_instruments
 
     population = load_population_arg(args)  # a bad file or --human-wh-dist: one message before any work
+    calibration = load_population(args.population).calibration
     study = load_study(args.study)
     config = study.model
     work = args.reps * sum(args.participants)  # a study's cost grows with its participants
@@ -55,6 +56,12 @@ def run(args: argparse.Namespace) -> int:
     with Progress(len(args.participants) * args.reps, "power", unit="studies", total_work=work) as bar:
         result = power_curve(config, args.participants, args.reps, seed=args.seed, population=population,
                              instruments=study_instruments(study), prior=args.prior, jobs=jobs(args), progress=progress)
+    result.settings["population"] = f"{population.name} ({args.population or 'assets/populations/default.toml'})"
+    result.calibration_error = dict(calibration.get("error", {}))
+    if calibration:
+        result.settings["calibrated to"] = calibration.get("target", "?")
+    else:
+        result.settings["calibrated to"] = "nothing: an uncalibrated population (a model check)"
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.table.to_csv(out / "power.csv", index=False)

@@ -67,7 +67,10 @@ class Ticker:
 
 
 def driver(study, seed: int = 7) -> SimulatedDriver:
-    return SimulatedDriver(study.model, sample_participants(1, seed=seed, population=studies.reference_population())[0], seed=seed)
+    """A model-check participant (its snapshots do not move when the default population is recalibrated)."""
+    reference = studies.reference_population()
+    return SimulatedDriver(study.model, sample_participants(1, seed=seed, population=reference)[0], seed=seed,
+                           population=reference)
 
 
 def play(proto: Protocol, drv: SimulatedDriver, stop: Callable[[steps.Step], bool]) -> Protocol:

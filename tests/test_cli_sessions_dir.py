@@ -30,7 +30,9 @@ def test_every_command_that_uses_the_sessions_folder_calls_it_sessions_dir():
             assert not visible, name
         for flag in ("--dir", "--out"):  # an old spelling never shows; analyze and export --out: their output folder
             shown = [a for a in parser._actions if flag in a.option_strings and a.help is not argparse.SUPPRESS]
-            assert not shown or (name, flag) in {("analyze", "--out"), ("export", "--out"), ("power", "--out")}, (name, flag)
+            outputs = {("analyze", "--out"), ("export", "--out"), ("power", "--out"),
+                       ("calibrate", "--out")}  # calibrate's --out: the fitted population file
+            assert not shown or (name, flag) in outputs, (name, flag)
 
 
 @pytest.mark.parametrize("command, old, hidden", [

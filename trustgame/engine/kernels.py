@@ -13,6 +13,12 @@ and ``math.log``, and numba is never allowed fast-math: no reassociation, no fus
 compiled code performs exactly the interpreted operations (tested, like batch = single). Every function
 treats each row on its own, so a row also gives the same bits alone or inside any batch.
 
+They are compiled with numba's ``error_model="numpy"``: a division does not test its divisor for zero
+(which would raise ``ZeroDivisionError`` as the interpreter does) but follows IEEE-754. No kernel divides
+by zero (every divisor is positive by construction), so the results are the same; without the test the
+compiler can vectorise loops of divisions (the planner's τ), which made the planner ~30 % and the fit
+~14 % faster.
+
 :func:`compiled` builds the numba versions on first use; they are cached on disk (``cache=True``) so
 later processes load them instead of compiling.
 """
@@ -57,6 +63,8 @@ _KERNELS: dict[str, dict[str, Any]] = {
     "human_choose_rows": {},
 }
 """The functions :func:`compiled` compiles (callees before callers), with their numba options."""
+_NJIT: dict[str, Any] = {"nogil": True, "error_model": "numpy"}
+"""Options of every kernel: never fast-math (see the module's docstring)."""
 
 
 @functools.cache
@@ -70,9 +78,9 @@ def compiled() -> types.SimpleNamespace:
         clone = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__, fn.__closure__)
         clone.__qualname__, clone.__module__ = name, fn.__module__  # unique: the disk cache is keyed by it
         try:
-            namespace[name] = numba.njit(cache=True, nogil=True, **options)(clone)
+            namespace[name] = numba.njit(cache=True, **_NJIT, **options)(clone)
         except RuntimeError:  # no writable cache location (read-only install, no home): compile per process
-            namespace[name] = numba.njit(cache=False, nogil=True, **options)(clone)
+            namespace[name] = numba.njit(cache=False, **_NJIT, **options)(clone)
     return types.SimpleNamespace(**{name: namespace[name] for name in _KERNELS})
 
 

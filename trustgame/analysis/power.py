@@ -45,9 +45,10 @@ def detects_adaptive_effect(result: RMAnovaResult, alpha: float = ALPHA) -> bool
     return True
 
 
-def detects_adaptive_effect_many(y: np.ndarray, alpha: float = ALPHA) -> np.ndarray:
-    """:func:`detects_adaptive_effect` of ``rm_anova`` for many studies at once: ``y`` (R, n, 3) in
-    ``STRATEGIES`` order → (R,) bool.
+def detects_adaptive_effect_many(y: np.ndarray, alpha: float = ALPHA,
+                                 strategies: Sequence[str] = STRATEGIES) -> np.ndarray:
+    """:func:`detects_adaptive_effect` of ``rm_anova`` for many studies at once: ``y`` (R, n, k), its
+    columns the ``strategies`` (default: all three, in ``STRATEGIES`` order) → (R,) bool.
 
     The same formulas as ``trustgame.analysis.rm_anova`` (sums of squares, Mauchly's χ², Greenhouse–Geisser
     ε, paired t-tests, Bonferroni over the three pairs), vectorised over studies: a power analysis runs
@@ -82,7 +83,7 @@ def detects_adaptive_effect_many(y: np.ndarray, alpha: float = ALPHA) -> np.ndar
         p_gg = stats.f.sf(f_val, eps * df1, eps * df2)
     reported = np.where(p_mauchly < SPHERICITY_ALPHA, p_gg, p)
     detected = reported < alpha
-    al = STRATEGIES.index(ADAPTIVE)
+    al = list(strategies).index(ADAPTIVE)
     for other in (j for j in range(k) if j != al):
         diff = y[:, :, al] - y[:, :, other]
         mean = diff.mean(axis=1)
@@ -130,14 +131,15 @@ def _replicates(task: tuple) -> list[tuple[tuple[bool, ...], tuple[float, ...]]]
     """Simulate and analyse a chunk of study replicates: per replicate (detected?, AL − others) per measure."""
     from trustgame.engine.batch import simulate_study_replicates
 
-    config, n, seeds, population, instruments, prior, measures = task
+    config, n, seeds, population, instruments, prior, measures, strategies = task
     studies = simulate_study_replicates(config, n, seeds, population=population, questionnaires=instruments,
                                         prior=prior)
-    al = STRATEGIES.index(ADAPTIVE)
+    columns = [STRATEGIES.index(s) for s in strategies]
+    al = list(strategies).index(ADAPTIVE)
     detected, effect = [], []
     for m in measures:
-        y = np.stack([measure_table(study, m) for study in studies])
-        detected.append(detects_adaptive_effect_many(y))
+        y = np.stack([measure_table(study, m) for study in studies])[:, :, columns]
+        detected.append(detects_adaptive_effect_many(y, strategies=strategies))
         others = np.delete(y, al, axis=2).mean(axis=2)
         effect.append([float((yy[:, al] - oo).mean()) for yy, oo in zip(y, others, strict=True)])
     return [(tuple(bool(d[i]) for d in detected), tuple(e[i] for e in effect)) for i in range(len(studies))]
@@ -146,9 +148,12 @@ def _replicates(task: tuple) -> list[tuple[tuple[bool, ...], tuple[float, ...]]]
 def power_curve(config: ModelConfig, sizes: Sequence[int], reps: int, *, seed: int = 0,
                 population: Population | None = None, instruments: Instruments | None = None,
                 prior: str = "uniform", measures: Sequence[str] = POWER_MEASURES,
-                progress: Callable[[int, int, int], None] | None = None, jobs: int = 1) -> PowerResult:
+                progress: Callable[[int, int, int], None] | None = None, jobs: int = 1,
+                strategies: Sequence[str] = STRATEGIES, variant: str = "") -> PowerResult:
     """Simulate ``reps`` studies at each sample size on ``jobs`` processes; ``progress(done, total, n)`` after
-    each chunk of studies.
+    each chunk of studies. ``strategies``: the study's, which the adaptive learner is compared with (the
+    simulator plays all three; the others are left out of the analysis); ``variant`` describes the
+    overrides of a study variant, for the report.
 
     ``population`` defaults to the shipped calibrated one and ``instruments`` to the default study's
     questionnaires. Every replicate has its own seed (``replicate_seeds``) and simulated rows never interact, so the result
@@ -162,6 +167,10 @@ def power_curve(config: ModelConfig, sizes: Sequence[int], reps: int, *, seed: i
         raise ValueError("--reps: must be ≥ 1")
     if jobs < 1:
         raise ValueError("--jobs: must be ≥ 1")
+    strategies = tuple(s for s in STRATEGIES if s in strategies)  # the simulator's column order
+    if ADAPTIVE not in strategies or len(strategies) < 2:
+        raise ValueError(f"power compares the adaptive learner with the other strategies: the study must have "
+                         f"{ADAPTIVE} and at least one other (it has {', '.join(strategies) or 'none'})")
     measures = tuple(measures)
     if population is None:
         from trustgame.study.populations import load_population
@@ -176,7 +185,7 @@ def power_curve(config: ModelConfig, sizes: Sequence[int], reps: int, *, seed: i
     for n in sizes:
         seeds = replicate_seeds(seed, n, reps)
         chunk = max(1, min(ROWS_PER_TASK // (3 * n), math.ceil(reps / (4 * jobs))))  # ≥ 4 tasks per worker
-        tasks += [(config, n, seeds[i:i + chunk], population, instruments, prior, measures)
+        tasks += [(config, n, seeds[i:i + chunk], population, instruments, prior, measures, strategies)
                   for i in range(0, reps, chunk)]
     hits = {(n, m): 0 for n in sizes for m in measures}
     effect: dict[tuple[int, str], list[float]] = {(n, m): [] for n in sizes for m in measures}
@@ -197,8 +206,11 @@ def power_curve(config: ModelConfig, sizes: Sequence[int], reps: int, *, seed: i
             pw = hits[n, m] / reps
             rows.append({"n": n, "measure": m, "detected": hits[n, m], "reps": reps, "power": pw,
                          "se": math.sqrt(pw * (1 - pw) / reps), "mean_al_minus_others": float(np.mean(effect[n, m]))})
-    settings = {"seed": seed, "population": population.name, "human_wh": population.health_weight.describe(),
-                "prior": prior, "alpha": ALPHA}
+    settings: dict[str, object] = {"seed": seed, "population": population.name,
+                                   "human_wh": population.health_weight.describe(), "prior": prior, "alpha": ALPHA,
+                                   "strategies": ", ".join(strategies)}
+    if variant:
+        settings["variant of the study"] = variant
     return PowerResult(pd.DataFrame(rows), sizes, reps, settings)
 
 
@@ -208,9 +220,13 @@ def power_markdown(result: PowerResult) -> str:
     measures = list(dict.fromkeys(t["measure"]))
     lines = ["# Simulated power: adaptive learner vs the other strategies", ""]
     lines += [f"- {k}: {v}" for k, v in result.settings.items()]
+    al = STRATEGY_LABELS[ADAPTIVE]
+    others = [STRATEGY_LABELS[s] for s in str(result.settings.get("strategies", ", ".join(STRATEGIES))).split(", ")
+              if s != ADAPTIVE]
     lines += [f"- replicates per sample size: {result.reps}",
               (f"- detected = omnibus p < {ALPHA:g} (GG when Mauchly rejects) and Bonferroni post hoc "
-               f"{STRATEGY_LABELS[ADAPTIVE]} > NL and {STRATEGY_LABELS[ADAPTIVE]} > NAL both p < {ALPHA:g}"), ""]
+               + " and ".join(f"{al} > {o}" for o in others) + f" {'both ' if len(others) == 2 else ''}p < {ALPHA:g}"),
+              ""]
     calibrated = bool(result.calibration_error)
     lines.append("| Measure | " + " | ".join(f"n = {n}" for n in result.sizes) + " |"
                  + (" calibration error |" if calibrated else ""))
@@ -258,7 +274,9 @@ def power_figure(result: PowerResult, path) -> list:
         ax.spines["left"].set_bounds(0, 1)
         ax.set_xlabel("Participants")
         ax.set_ylabel("Power")
-        ax.set_title(f"Adaptive learner (AL) above the non-learner (NL) and the non-adaptive learner (NAL)\n"
+        names = {"non_learner": "the non-learner (NL)", "non_adaptive_learner": "the non-adaptive learner (NAL)"}
+        others = [names[s] for s in str(result.settings.get("strategies", ", ".join(names))).split(", ") if s in names]
+        ax.set_title(f"Adaptive learner (AL) above {' and '.join(others)}\n"
                      f"{result.settings['prior']} prior, {result.reps} simulated studies per sample size, "
                      f"population {result.settings['population']}", fontsize="small")
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.17), ncol=2, fontsize="small", frameon=False)

@@ -64,16 +64,73 @@ def add_check_failure_rate(p: argparse.ArgumentParser) -> None:
                         "study's exclusion rules (default 0: they answer every check as instructed)")
 
 
+def add_override_args(p: argparse.ArgumentParser) -> None:
+    """``--strategy`` (repeatable), ``--missions``, ``--sites`` and ``--set KEY=VALUE`` (repeatable): run a
+    variant of the study without editing its file (``trustgame.study.overrides``)."""
+    from trustgame.engine.config import STRATEGIES
+
+    g = p.add_argument_group("variants (a session run with any of these is recorded as a variant of the study)")
+    g.add_argument("--strategy", action="append", metavar="NAME", default=[],
+                   help=f"play this strategy (repeatable: these, in this order, no counterbalancing): {', '.join(STRATEGIES)}")
+    g.add_argument("--missions", type=int, metavar="N", help="play only the first N strategies' missions")
+    g.add_argument("--sites", type=int, metavar="N", help="N sites per mission (the same share of threats)")
+    g.add_argument("--set", action="append", metavar="KEY=VALUE", default=[], dest="overrides",
+                   help="set any study key by its dotted path to a TOML value (repeatable), e.g. "
+                        "--set model.robot_wh=0.7 --set model.irl_prior=[2,2]")
+
+
+def overrides_arg(args: argparse.Namespace) -> list:
+    """The overrides the command line asks for (shortcuts first, ``--set`` last, so ``--set`` wins),
+    validated only as assignments: the study's own validation judges their values."""
+    from trustgame.study.config import raw_study
+    from trustgame.study.overrides import parse_set, shortcuts
+
+    sets = getattr(args, "overrides", None) or []
+    strategies = getattr(args, "strategy", None) or []
+    missions, sites = getattr(args, "missions", None), getattr(args, "sites", None)
+    if not (sets or strategies or missions is not None or sites is not None):
+        return []
+    found = []
+    if strategies or missions is not None or sites is not None:
+        with user_errors():
+            found = shortcuts(raw_study(_study_path(args)), strategies, missions, sites)
+    for text in sets:
+        try:
+            found.append(parse_set(text))
+        except ValueError as exc:
+            raise CliError(f"--set: {exc}") from None
+    return found
+
+
+def fixed_order(args: argparse.Namespace, study) -> int | None:
+    """The order index a ``--strategy`` variant plays: the one that lists the strategies as given (order
+    0 of either design); else ``--order`` or None (counterbalancing)."""
+    order = getattr(args, "order", None)
+    if not getattr(args, "strategy", None):
+        return order
+    index = study.orders.index(study.strategies)
+    if order is not None and order != index:
+        raise CliError("--order and --strategy can't be combined: --strategy plays the strategies in the order given")
+    return index
+
+
+def _study_path(args: argparse.Namespace) -> Path | None:
+    if args.study and not Path(args.study).is_file():
+        raise CliError(f"study file not found: {args.study}")
+    return Path(args.study) if args.study else None
+
+
 def load_study_arg(args: argparse.Namespace, time_scale: float | None = None):
-    """The study named by ``--study`` (or the default), with an optional ``time_scale`` override."""
+    """The study named by ``--study`` (or the default) with the command line's overrides (a variant),
+    and an optional ``time_scale`` (not an override: how fast the waits pass, not the design)."""
     import dataclasses
 
     from trustgame.study.config import load_study
 
-    if args.study and not Path(args.study).is_file():
-        raise CliError(f"study file not found: {args.study}")
+    path = _study_path(args)
+    overrides = overrides_arg(args)
     with user_errors():
-        study = load_study(args.study)
+        study = load_study(path, overrides)
     if time_scale is not None:
         if time_scale < 0:
             raise CliError(f"--time-scale: must be ≥ 0 (got {time_scale})")

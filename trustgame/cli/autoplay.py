@@ -6,7 +6,14 @@ import argparse
 import sys
 
 from trustgame.cli import CliError
-from trustgame.cli._common import add_check_failure_rate, add_sessions_dir, add_study_args, load_study_arg
+from trustgame.cli._common import (
+    add_check_failure_rate,
+    add_override_args,
+    add_sessions_dir,
+    add_study_args,
+    fixed_order,
+    load_study_arg,
+)
 
 HELP = ("Simulated participants play the real game headless (key presses and clicks) and write full "
         "session folders (sim); run the same --participant again to resume.")
@@ -31,6 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="how the simulated person operates the screen (default mixed)")
     p.add_argument("--stop-after", type=int, metavar="STEPS",
                    help="close the app after this many answers (the session stays resumable; for testing resume)")
+    add_override_args(p)
 
 
 def _people(args: argparse.Namespace) -> tuple[int, list[tuple[str, int]]]:
@@ -59,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--stop-after: must be ≥ 0 (got {args.stop_after})")
     seed, todo = _people(args)
     study = load_study_arg(args, time_scale=args.time_scale)
+    fixed = fixed_order(args, study)
 
     from trustgame.cli._common import load_population_arg
     from trustgame.cli.simulate import mission_rows, summary_table
@@ -77,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
             done_dirs.append(completed[pid])
             continue
         tasks.append(AutoplayTask(study=study, sessions_root=str(root), participant_id=pid, participant=people[index],
-                                  seed=seed, order=index % len(study.orders), stop_after=args.stop_after,
+                                  seed=seed,
+                                  order=index % len(study.orders) if fixed is None else fixed, stop_after=args.stop_after,
                                   hands=args.input, check_failure_rate=args.check_failure_rate))
     t0 = time.perf_counter()
     results = _play_all(tasks, args.jobs)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from datetime import datetime
 
-from trustgame.cli._common import add_study_args
+from trustgame.cli._common import add_override_args, add_study_args
 
 HELP = "Pilot the study: same game, data to sessions/pilot, researcher panel on 'r', 's' skips waits."
 
@@ -15,6 +15,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_study_args(p)
     p.add_argument("--order", type=int, metavar="K", help="force counterbalancing order K")
     p.add_argument("--time-scale", type=float, metavar="X", help="multiply the real search waits (0 = none)")
+    add_override_args(p)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from trustgame.cli import CliError
-from trustgame.cli._common import add_study_args, load_study_arg, user_errors
+from trustgame.cli._common import add_study_args, fixed_order, load_study_arg, user_errors
 
 HELP = "Play the study as a participant (real data), or in pilot mode with --pilot."
 
@@ -24,9 +24,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wrong-codes", type=int, default=0, help=argparse.SUPPRESS)
     # set by ``serve`` for a recruitment-panel link: the link's URL parameters (JSON), resolved again here
     p.add_argument("--panel-params", metavar="JSON", help=argparse.SUPPRESS)
+    for name in ("--strategy", "--missions", "--sites", "--set"):  # so that they get a message, not "unrecognized"
+        p.add_argument(name, action="append", dest=f"_refused{name.replace('-', '_')}", help=argparse.SUPPRESS)
+
+
+REFUSED = ("trustgame play runs participants on the study file as it is, so it takes no {option}: try a "
+           "variant with trustgame pilot {option} …, save it with trustgame pilot … --save-config FILE, check it "
+           "with trustgame check FILE and run it with trustgame play --study FILE")
 
 
 def run(args: argparse.Namespace) -> int:
+    for name in ("strategy", "missions", "sites", "set"):
+        if getattr(args, f"_refused__{name}", None):
+            raise CliError(REFUSED.format(option=f"--{name}"))
     return launch(args, pilot=args.pilot)
 
 
@@ -58,7 +68,7 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
         app = make_app(study=study, sessions_root=Path(args.sessions_dir), participant_id=args.participant,
                        run_mode="pilot" if pilot else "real",
                        mode=UIMode(pilot=pilot, locked=getattr(args, "locked", False)),
-                       order=getattr(args, "order", None), allowed_ids=allowed,
+                       order=fixed_order(args, study), allowed_ids=allowed,
                        wrong_codes=max(0, getattr(args, "wrong_codes", 0)), recruitment=recruitment)
         try:
             app.run()

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from trustgame.cli._common import add_population_arg, load_population_arg
+from trustgame.cli._common import add_override_args, add_population_arg, load_population_arg, load_study_arg
 from trustgame.cli._progress import Progress, jobs, jobs_argument
 
 HELP = "Simulated power: chance of detecting AL > NL, NAL per measure at each sample size (table + PNG curve)."
@@ -37,16 +37,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     jobs_argument(parser, "simulated studies")
     parser.add_argument("--out", default="power_out", metavar="DIR",
                         help="where power.csv, power.md and power_curve.png go (default: ./power_out)")
+    add_override_args(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     from trustgame.analysis.power import power_curve, power_figure, power_markdown
-    from trustgame.study.config import load_study
+    from trustgame.study.overrides import describe
     from trustgame.study.populations import load_population, study_instruments
 
     population = load_population_arg(args)  # a bad file or --human-wh-dist: one message before any work
     calibration = load_population(args.population).calibration
-    study = load_study(args.study)
+    study = load_study_arg(args)
     config = study.model
     work = args.reps * sum(args.participants)  # a study's cost grows with its participants
 
@@ -55,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
 
     with Progress(len(args.participants) * args.reps, "power", unit="studies", total_work=work) as bar:
         result = power_curve(config, args.participants, args.reps, seed=args.seed, population=population,
-                             instruments=study_instruments(study), prior=args.prior, jobs=jobs(args), progress=progress)
+                             instruments=study_instruments(study), prior=args.prior, jobs=jobs(args), progress=progress,
+                             strategies=study.strategies, variant=describe(study.overrides))
     result.settings["population"] = f"{population.name} ({args.population or 'assets/populations/default.toml'})"
     result.calibration_error = dict(calibration.get("error", {}))
     if calibration:

@@ -11,7 +11,8 @@ from trustgame.study.schema import MISSIONS_FILE, RUN_MODES, TRIALS_FILE
 if TYPE_CHECKING:  # pragma: no cover
     from trustgame.study.reader import SessionInfo
 
-HELP = "List recorded sessions: mode, participant, status, order, progress, created, folder."
+HELP = ("List recorded sessions: mode, participant, status, order, progress, created, folder; a variant of the "
+        "study (started with --set, --strategy …) is marked * with its overrides.")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,7 +42,8 @@ def rows(sessions: list[SessionInfo]) -> list[list[str]]:
     for s in sessions:
         k = s.order_index
         created = s.created_utc[:19].replace("T", " ")
-        out.append([printable(cell) for cell in (s.run_mode, s.participant_id, s.status, "" if k is None else str(k),
+        mode = f"{s.run_mode}*" if s.variant else s.run_mode
+        out.append([printable(cell) for cell in (mode, s.participant_id, s.status, "" if k is None else str(k),
                                                  _progress(s), created, s.path.name)])
     return out
 
@@ -69,6 +71,13 @@ def run(args: argparse.Namespace) -> int:
         for s in sessions:
             by_status[s.status] = by_status.get(s.status, 0) + 1
         print(f"\n{len(sessions)} sessions: " + ", ".join(f"{v} {printable(k)}" for k, v in sorted(by_status.items())))
+        variants: dict[tuple[str, ...], int] = {}
+        for s in sessions:
+            if s.variant:
+                variants[s.overrides] = variants.get(s.overrides, 0) + 1
+        for overrides, n in variants.items():
+            print(printable(f"* a variant of the study ({n} session{'s' if n > 1 else ''}): "
+                            + (", ".join(overrides) or "overrides not recorded")))
     if scan.unreadable:
         n = len(scan.unreadable)
         print(f"\n{n} session folder{'s' if n > 1 else ''} can't be read; until {'each' if n > 1 else 'it'} is "

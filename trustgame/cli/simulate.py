@@ -8,9 +8,11 @@ from collections.abc import Callable
 from trustgame.cli import CliError
 from trustgame.cli._common import (
     add_check_failure_rate,
+    add_override_args,
     add_population_arg,
     add_sessions_dir,
     add_study_args,
+    fixed_order,
     load_population_arg,
     load_study_arg,
     user_errors,
@@ -33,6 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_check_failure_rate(p)
     jobs_argument(p, "participants")
     add_study_args(p, sessions=False)
+    add_override_args(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
     population = load_population_arg(args)
     people = sample_participants(args.participants, seed=args.seed, population=population)
     root = args.sessions_dir
-    tasks = [(study, population, root, p, args.seed, args.check_failure_rate) for p in people]
+    fixed = fixed_order(args, study)
+    tasks = [(study, population, root, p, args.seed, args.check_failure_rate, fixed) for p in people]
     rows = []
     with Progress(len(people), "simulate", unit="participants") as bar, \
             ordered_map(min(jobs(args), len(tasks))) as pmap:
@@ -63,10 +67,10 @@ def _play_one(task) -> list[dict[str, str]]:
     from trustgame.study.protocol import Protocol
     from trustgame.study.simdriver import SimulatedDriver, participant_record, play_through
 
-    study, population, root, p, seed, check_failure_rate = task
+    study, population, root, p, seed, check_failure_rate, fixed = task
     pid = f"sim{seed}_{p.index + 1:04d}"
     with user_errors():
-        proto = Protocol.start(study, root, pid, "sim", order=p.index % len(study.orders),
+        proto = Protocol.start(study, root, pid, "sim", order=p.index % len(study.orders) if fixed is None else fixed,
                                simulated=participant_record(p, seed, population.name))
     try:
         play_through(proto, SimulatedDriver(study.model, p, seed=seed, check_failure_rate=check_failure_rate,

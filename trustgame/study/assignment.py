@@ -15,7 +15,8 @@ participant's own lock, ``participants.acquire``):
 3. **Counterbalancing.** The new session gets the least-used order, counting the *completed real*
    sessions of the same study name and version and, as provisional slots, its real sessions still in
    progress (last written within the study's resume limit: they may yet complete). Pilot, simulated,
-   aborted, withdrawn and expired sessions never count (psiTurk counted debug participants). So a group
+   aborted, withdrawn and expired sessions never count (psiTurk counted debug participants), nor does a
+   variant of the study (a session started with command-line overrides, whatever its run mode). So a group
    that starts at the same moment spreads over the orders instead of piling onto the few that
    completed sessions left short. Ties go to the lowest index. A provisional slot lost (withdrawn,
    aborted, expired) is simply refilled by a later participant.
@@ -137,12 +138,12 @@ def order_counts(sessions: Iterable[SessionInfo], study_name: str, study_version
                  status: str = "completed", max_age_hours: float | None = None,
                  now: datetime | None = None) -> Counter[int]:
     """How often each order index 0..n_orders−1 was used by real sessions of this study name and version
-    with this status (and, if given, last written within ``max_age_hours`` of ``now``; a session whose
+    (not variants of it) with this status (and, if given, last written within ``max_age_hours`` of ``now``; a session whose
     time can't be read is not)."""
     cutoff = None if max_age_hours is None else (now or utc_now()) - timedelta(hours=max_age_hours)
     counts: Counter[int] = Counter(dict.fromkeys(range(n_orders), 0))
     for s in sessions:
-        if s.run_mode != "real" or s.status != status:
+        if s.run_mode != "real" or s.status != status or s.variant:  # a variant is another design
             continue
         if s.study_name != study_name or s.study_version != str(study_version):
             continue

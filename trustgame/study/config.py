@@ -13,12 +13,14 @@ that is already running.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import functools
 import hashlib
 import json
 import types
 import typing
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -26,6 +28,7 @@ from typing import Any
 from trustgame.engine.config import RATING_MAX, STRATEGIES, ModelConfig, TrustBounds
 from trustgame.resources import assets_dir
 from trustgame.study.counterbalance import DESIGNS, orders as design_orders
+from trustgame.study.overrides import Override, apply as apply_overrides
 from trustgame.study.questionnaires import Instrument, parse_instrument
 from trustgame.study.recruitment import Recruitment, parse_recruitment
 from trustgame.study.ui_text import UIText, check_entries, default_ui_text, flatten, merge
@@ -180,6 +183,14 @@ class StudyConfig:
     exclusions: Exclusions = Exclusions()
     recruitment: Recruitment | None = None
     """``[recruitment]``: recruitment-panel links for ``trustgame serve`` (see trustgame.study.recruitment)."""
+    overrides: tuple[Override, ...] = ()
+    """The command-line overrides (``--set``, ``--strategy`` …) that made this a variant of the study file
+    (``trustgame.study.overrides``); recorded and hashed with the rest. Empty for the study as written."""
+
+    @property
+    def variant(self) -> bool:
+        """A variant never counts toward the study's counterbalancing and is analysed apart from it."""
+        return bool(self.overrides)
 
     @functools.cached_property
     def study_hash(self) -> str:
@@ -238,6 +249,7 @@ class StudyConfig:
                 path=Path(d["path"]) if d.get("path") else None, stored_without=absent,
                 exclusions=Exclusions(**d.get("exclusions", {})),
                 recruitment=Recruitment.from_dict(d["recruitment"]) if d.get("recruitment") else None,
+                overrides=tuple(Override.from_dict(o) for o in d.get("overrides", ())),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise StudyError([Problem("config", f"stored study configuration is incomplete or invalid: {exc}")]) from None
@@ -260,6 +272,7 @@ class StudyConfig:
             "language": self.texts.ui.language,
             "ui": asdict(self.ui),
             "config": self.to_dict(),
+            **({"variant": True} if self.variant else {}),
         }
 
 
@@ -285,6 +298,7 @@ def _payload(cfg: StudyConfig) -> dict[str, Any]:
         # earlier versions wrote, so their sessions still resume
         **({"exclusions": cfg.exclusions.to_dict()} if cfg.exclusions != Exclusions() else {}),
         **({"recruitment": cfg.recruitment.to_dict()} if cfg.recruitment is not None else {}),
+        **({"overrides": [o.to_dict() for o in cfg.overrides]} if cfg.overrides else {}),
     }
     for name in cfg.stored_without:  # what an older session never stored stays out (see stored_without)
         *parents, key = name.split(".")
@@ -634,28 +648,80 @@ def _parse(data: dict[str, Any], base_dir: Path, path: Path | None) -> tuple[Stu
     return cfg, []
 
 
-def _load(path: Path | str) -> tuple[StudyConfig | None, list[Problem]]:
-    path = Path(path)
+FILE_REFERENCES = (("text", "consent"), ("text", "instructions"), ("text", "break"), ("text", "end"),
+                   ("text", "ui"), ("questionnaires", "after_mission"))
+"""The keys whose values are paths of files the study reads in (relative to the study file's folder)."""
+
+
+def _raw(path: Path, overrides: Sequence[Override]) -> tuple[dict[str, Any] | None, list[Problem]]:
+    """The parsed study file with the overrides set, and the problems met: the file's TOML (then no
+    data), an override that can't be set (skipped, so the rest is still checked)."""
     c = Checker()
     data = read_toml(path, c)
     if data is None:
         return None, c.problems
-    return _parse(data, path.parent, path)
+    return apply_overrides(data, overrides, c), c.problems
 
 
-def validate_study(path: Path | str) -> list[Problem]:
-    """Every problem of a study file (an empty list means it is valid)."""
-    return _load(path)[1]
+def _load(path: Path | str, overrides: Sequence[Override] = ()) -> tuple[StudyConfig | None, list[Problem]]:
+    path = Path(path)
+    data, unset = _raw(path, overrides)
+    if data is None:
+        return None, unset
+    cfg, problems = _parse(data, path.parent, path)
+    if unset:
+        return None, unset + problems
+    if cfg is not None and overrides:
+        cfg = dataclasses.replace(cfg, overrides=tuple(overrides))
+    return cfg, problems
 
 
-def load_study(path: Path | str | None = None) -> StudyConfig:
-    """Load and validate a study file (default: the shipped default study); :class:`StudyError` lists
-    every problem."""
+def _default(path: Path | str | None) -> Path | str:
     if path is None:
         from trustgame.resources import default_study_path
 
-        path = default_study_path()
-    cfg, problems = _load(path)
+        return default_study_path()
+    return path
+
+
+def validate_study(path: Path | str, overrides: Sequence[Override] = ()) -> list[Problem]:
+    """Every problem of a study file, with ``overrides`` set (an empty list means it is valid)."""
+    return _load(path, overrides)[1]
+
+
+def load_study(path: Path | str | None = None, overrides: Sequence[Override] = ()) -> StudyConfig:
+    """Load and validate a study file (default: the shipped default study), with ``overrides`` set (then
+    the study is a variant); :class:`StudyError` lists every problem."""
+    path = _default(path)
+    cfg, problems = _load(path, overrides)
     if cfg is None:
         raise StudyError(problems, path)
     return cfg
+
+
+def raw_study(path: Path | str | None = None) -> dict[str, Any]:
+    """The study file as parsed TOML, unvalidated (what the override shortcuts are worked out on);
+    ``StudyError`` if it is no TOML at all."""
+    path = Path(_default(path))
+    data, problems = _raw(path, ())
+    if data is None:
+        raise StudyError(problems, path)
+    return data
+
+
+def variant_toml(path: Path | str | None, overrides: Sequence[Override], target_dir: Path | None = None) -> str:
+    """The study file the overrides amount to, as TOML that ``trustgame check`` accepts: the file's keys
+    with every override set (comments are not kept). File references found next to the study file are
+    made absolute when the TOML is meant for another folder (``target_dir``). ``StudyError`` if the
+    variant is invalid."""
+    from trustgame.study.overrides import rebase_paths, to_toml, toml_value
+
+    path = Path(_default(path))
+    load_study(path, overrides)  # every problem, as check reports it
+    data, _ = _raw(path, overrides)
+    assert data is not None  # it loaded
+    rebase_paths(data, FILE_REFERENCES, path.parent, target_dir if target_dir is not None else path.parent)
+    header = [f"A variant of the study {path}, with", *(f"  {o.key} = {toml_value(o.value)}" for o in overrides),
+              "Before collecting data with it, give it a [study] version (or name) of its own: counterbalancing",
+              "counts the sessions of one name and version."]
+    return to_toml(data, header)

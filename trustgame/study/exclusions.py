@@ -3,8 +3,9 @@
 A participant is analysed with exactly one ``completed`` session. Everyone else is listed as an
 :class:`Exclusion` with its reason — a folder whose session.json can't be read, a participant who
 withdrew (all of their data excluded), one with no completed session, one with several, one whose data
-fail verification, and one who failed more attention checks than the study's declared
-``[exclusions] max_failed_checks`` (:func:`attention_exclusion`) — so a report can say who was left out
+fail verification, one who failed more attention checks than the study's declared
+``[exclusions] max_failed_checks`` (:func:`attention_exclusion`), and every session of a variant of the
+study (started with command-line overrides: another design, so never pooled with the study's) — so a report can say who was left out
 and why; exclusions are never silent. Analysis, and the checks and
 exports built on the same sessions, take their sessions from :func:`select_sessions`.
 """
@@ -25,6 +26,7 @@ DUPLICATE = "several completed sessions"
 FAILED_VERIFICATION = "failed verification"
 MISSING_DATA = "missing data"
 FAILED_CHECKS = "failed attention checks"
+VARIANT = "variant of the study"
 """The rules that exclude a participant (``Exclusion.rule``); a report counts exclusions by rule.
 :data:`FAILED_CHECKS` is the one a study declares (``[exclusions]``); the others always apply."""
 
@@ -65,7 +67,12 @@ def select_sessions(scan: SessionScan, run_modes: Sequence[str]) -> Selection:
                             rule=UNREADABLE) for u in scan.unreadable]
     folder_order = sorted(scan.sessions, key=lambda s: (modes.index(s.path.parent.name)
                                                         if s.path.parent.name in modes else len(modes), s.path.name))
-    keyed = sorted(((subject_of(s, several), s) for s in folder_order), key=lambda pair: pair[0])
+    for s in folder_order:
+        if s.variant:
+            exclusions.append(Exclusion(subject_of(s, several), f"session {s.path.name} is a variant of the study "
+                                        f"({', '.join(s.overrides) or 'overrides not recorded'}), not its design",
+                                        rule=VARIANT))
+    keyed = sorted(((subject_of(s, several), s) for s in folder_order if not s.variant), key=lambda pair: pair[0])
     kept = []
     for subject, group in groupby(keyed, key=lambda pair: pair[0]):
         sessions = [s for _, s in group]

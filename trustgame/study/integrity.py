@@ -120,6 +120,8 @@ def check_info(info: SessionInfo) -> tuple[list[Problem], StudyConfig | None]:
         return problems, None
     need(info.study_hash == study.study_hash, f"study_hash {str(info.study_hash)[:12]}… is not the hash of its "
          f"config ({study.study_hash[:12]}…)")
+    need(info.raw.get("variant", False) is study.variant,
+         f"variant {info.raw.get('variant', False)!r} but the config has {len(study.overrides)} override(s)")
     if info.order_index is None or not 0 <= info.order_index < len(study.orders):
         problems.append(Problem(path, f"order_index {info.raw.get('order_index')!r} is not an order of the study"))
     else:

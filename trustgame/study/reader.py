@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from trustgame.engine.config import ModelConfig
+from trustgame.study.overrides import Override
 from trustgame.study.schema import (
     CODEBOOK_FILE,
     CSV_FILES,
@@ -205,6 +206,27 @@ class SessionInfo:
         """A model constant as the session ran it: recorded, else ``ModelConfig``'s default."""
         value = self.model.get(name)
         return _MODEL_DEFAULTS[name] if value is None else value
+
+    @property
+    def overrides(self) -> tuple[str, ...]:
+        """A variant's overrides as ``key=value`` (``config.overrides``, hashed with it); () for the study as
+        written."""
+        found = self.config.get("overrides")
+        if not isinstance(found, list):
+            return ()
+        out = []
+        for o in found:
+            if isinstance(o, Mapping) and {"key", "value"} <= set(o):
+                try:
+                    out.append(str(Override.from_dict(o)))
+                except TypeError:  # a value no study key takes (a hand-edited file): shown as stored
+                    out.append(f"{o['key']}={o['value']!r}")
+        return tuple(out)
+
+    @property
+    def variant(self) -> bool:
+        """Whether the session ran a variant of its study (session.json ``variant``, or overrides recorded)."""
+        return self.raw.get("variant") is True or bool(self.overrides)
 
     @property
     def planned_missions(self) -> int | None:

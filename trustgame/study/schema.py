@@ -346,6 +346,9 @@ SESSION_KEYS: dict[str, str] = {
     "recruitment": ("Only for a session started from a recruitment-panel link (trustgame serve, [recruitment] of "
                     "the study file): panel (prolific | sona | custom) and params, the link's URL parameters "
                     "kept (the panel's participant ID and those listed in keep)"),
+    "variant": ("true for a variant of the study: a session started with command-line overrides (--set, --strategy, "
+                "--missions, --sites), listed in config['overrides'] as {key, value} and hashed with the config; a "
+                "variant never counts toward the study's counterbalancing and is analysed apart from the study"),
     "simulated_participant": ("Run mode sim only: the simulated participant's true traits — wh (health weight), "
                               "trust_params (alpha0, beta0, ws, wf), cluster, kappa (own rationality; null = the "
                               "agent's κ), index and seed, and population (the name of the population file's population it was "

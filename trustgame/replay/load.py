@@ -295,6 +295,11 @@ def _session_notes(events: list[dict[str, Any]]) -> list[str]:
             notes.append(f"resumed at {step_words(e.get('at_step'))}, {when} UTC")
         elif kind == "withdraw":
             notes.append(f"withdrew at {step_words(e.get('at_step'))}, {when} UTC")
+        elif kind == "jump":
+            skipped = len(e.get("skipped_sites") or ())
+            notes.append(f"pilot jump from {step_words(e.get('key'))} to {step_words(e.get('to'))}"
+                         + (f" ({skipped} site{'s' if skipped != 1 else ''} skipped, not recorded)" if skipped else "")
+                         + f", {when} UTC")
     return notes
 
 

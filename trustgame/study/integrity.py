@@ -152,16 +152,35 @@ def _key_text(name: str, key: Key) -> str:
     return "(" + ", ".join(f"{c} {v}" for c, v in zip(schema.ROW_KEYS[name], key, strict=True)) + ")"
 
 
-def planned_keys(study: StudyConfig) -> dict[str, list[Key]]:
+def planned_keys(study: StudyConfig, events: Sequence[Mapping[str, Any]] = ()) -> dict[str, list[Key]]:
     """The row keys of every CSV of a whole session of ``study`` with the shipped step kinds, in the
-    order it records them (what :func:`completeness` holds a session to when its log can't be replayed)."""
+    order it records them (what :func:`completeness` holds a session to when its log can't be replayed),
+    less what the pilot jumps among ``events`` skipped (``schema.EVENT_TYPES['jump']``)."""
     missions = range(1, study.missions + 1)
-    return {
+    skipped = jumped_over(events)
+    keys: dict[str, list[Key]] = {
         schema.TRIALS_FILE: [(str(m), str(i)) for m in missions for i in range(1, study.model.n_sites + 1)],
         schema.MISSIONS_FILE: [(str(m),) for m in missions],
         schema.QUESTIONNAIRES_FILE: [(str(m), q.id, it.id) for m in missions for q in study.questionnaires
                                      for it in q.items],
     }
+    prefix = {schema.QUESTIONNAIRES_FILE: 1}  # a jumped-over mission end: all of that mission's items
+    return {name: [k for k in found if k[:prefix.get(name, len(k))] not in skipped[name]]
+            for name, found in keys.items()}
+
+
+def jumped_over(events: Sequence[Mapping[str, Any]]) -> dict[str, set[Key]]:
+    """Per CSV, the row keys (or, for questionnaires, the missions) pilot jumps left unwritten: the
+    sites skipped, the missions cut short, the mission ends jumped over."""
+    out: dict[str, set[Key]] = {name: set() for name in schema.CSV_FILES}
+    for e in events:
+        if e.get("kind") != schema.JUMP_EVENT:
+            continue
+        out[schema.TRIALS_FILE] |= {tuple(str(x) for x in s) for s in e.get("skipped_sites") or ()
+                                    if isinstance(s, list)}
+        out[schema.MISSIONS_FILE] |= {(str(m),) for m in e.get("cut_missions") or ()}
+        out[schema.QUESTIONNAIRES_FILE] |= {(str(m),) for m in e.get("skipped_ends") or ()}
+    return out
 
 
 def structure(path: Path, table: Table, version: int | None = schema.SCHEMA_VERSION) -> list[Problem]:
@@ -189,10 +208,12 @@ def structure(path: Path, table: Table, version: int | None = schema.SCHEMA_VERS
     return problems
 
 
-def completeness(path: Path, table: Table, study: StudyConfig, status: str) -> list[Problem]:
-    """The rows are the session's plan in order: all of it when completed, a beginning of it otherwise."""
+def completeness(path: Path, table: Table, study: StudyConfig, status: str,
+                 events: Sequence[Mapping[str, Any]] = ()) -> list[Problem]:
+    """The rows are the session's plan (less what its pilot jumps skipped) in order: all of it when
+    completed, a beginning of it otherwise."""
     name = path.name
-    plan = planned_keys(study)[name]
+    plan = planned_keys(study, events)[name]
     for n, (line, row) in enumerate(zip(table.lines, table.rows, strict=True)):
         key = row_key(name, row)
         if n >= len(plan) or key != plan[n]:
@@ -257,10 +278,13 @@ def _grouped(problems: list[Problem]) -> list[Problem]:
 
 # -- the event log ---------------------------------------------------------------------------------------
 
-def check_events(path: Path, log: EventLog, status: str) -> list[Problem]:
-    """Events are numbered 0, 1, 2 … in order, of documented kinds with readable times, and the log
-    says what ``status`` says (an ``end``, ``withdraw`` or ``abort`` event)."""
+def check_events(path: Path, log: EventLog, status: str, run_mode: str | None = None) -> list[Problem]:
+    """Events are numbered 0, 1, 2 … in order, of documented kinds with readable times, the log says
+    what ``status`` says (an ``end``, ``withdraw`` or ``abort`` event), and only a pilot session jumps."""
     problems = []
+    if run_mode is not None and run_mode != "pilot":
+        problems += [Problem(path, f"event seq {e['seq']}: a {schema.JUMP_EVENT} in a {run_mode} session (only pilot "
+                                   "sessions jump)") for e in log.events if e.get("kind") == schema.JUMP_EVENT]
     for n, event in enumerate(log.events):
         if event["seq"] != n:
             problems.append(Problem(path, f"event seq {event['seq']} where {n} comes next (an event is missing "
@@ -360,18 +384,20 @@ def agreement(path: Path, table: Table, derived: Sequence[Mapping[str, Any]],
 
 
 def check_csv(path: Path, table: Table, info: SessionInfo, study: StudyConfig | None,
-              derived: Sequence[Mapping[str, Any]] | None = None, skip: frozenset[str] = frozenset()) -> Agreement:
+              derived: Sequence[Mapping[str, Any]] | None = None, skip: frozenset[str] = frozenset(),
+              events: Sequence[Mapping[str, Any]] = ()) -> Agreement:
     """Every check of one CSV, in an order that reports a defect once: its structure; then (with the
     session's study) that its cells hold the session's values in their domains; then that its rows are
     ``derived``, the rows the log implies (``skip`` columns aside) — or, when the log could not be
-    replayed, that they follow the study's plan. ``missing`` are the rows a resume may append."""
+    replayed, that they follow the study's plan, less what the pilot jumps among ``events`` skipped.
+    ``missing`` are the rows a resume may append."""
     problems = structure(path, table, info.schema_version)
     if any(not p.repairable for p in problems) or study is None:
         return Agreement(tuple(problems), ())
     cells = contents(path, table, info, study, known_items=derived is None)
     problems += _grouped(cells)
     if derived is None:
-        return Agreement((*problems, *completeness(path, table, study, info.status)), ())
+        return Agreement((*problems, *completeness(path, table, study, info.status, events)), ())
     reported = frozenset((p.line, p.column) for p in cells if p.line is not None and p.column is not None)
     agreed = agreement(path, table, derived, skip, reported)
     return Agreement((*problems, *agreed.problems), agreed.missing)

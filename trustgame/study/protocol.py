@@ -35,7 +35,7 @@ from typing import Any
 
 from trustgame import __version__
 from trustgame.engine import generate_mission
-from trustgame.study import assignment, environment, integrity, participants, schema, step_kinds, steps
+from trustgame.study import assignment, environment, integrity, jumps, participants, schema, step_kinds, steps
 from trustgame.study.config import StudyConfig
 from trustgame.study.interruptions import Interruptions, Opened, left_at
 from trustgame.study.reader import SessionInfo, read_event_log, read_table
@@ -132,7 +132,7 @@ class Protocol:
         study = StudyConfig.from_dict(recorder.info["config"])
         proto = cls(study, recorder, lock, clock=clock, resuming=True)
         proto._events = read_event_log(recorder.path).events
-        answer_kinds = step_kinds.replayed_events(proto._kinds)
+        answer_kinds = step_kinds.replayed_events(proto._kinds) | {jumps.JUMP_EVENT}
         proto._answers = tuple(e for e in proto._events if e.get("kind") in answer_kinds and "key" in e)
         proto._shown_log = {(e.get("kind"), *e["key"]): e for e in reversed(proto._events)
                             if isinstance(e.get("key"), list)}  # the first showing of each step
@@ -143,6 +143,9 @@ class Protocol:
                 if event["key"] != expected:
                     raise ValueError(f"{recorder.path / schema.EVENTS_FILE}: event seq {event.get('seq')} answers "
                                      f"{event['key']} where the study's next step is {expected or 'none'}")
+                if event.get("kind") == jumps.JUMP_EVENT:
+                    proto._replay_jump(event)
+                    continue
                 proto._shown_at = clock() - float(event.get("rt_s") or 0.0)
                 proto._apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"), event.get("utc"),
                              event.get("interrupted_s"))
@@ -261,6 +264,64 @@ class Protocol:
                 self.recorder.update_session(environment={**env, "terminal_size": size})
             else:
                 self.recorder.append_event("resize", width=size[0], height=size[1])
+
+    def jump(self, target: str, mission: int | None = None) -> steps.Step:
+        """Pilot sessions: skip ahead to ``target`` (``jumps.NEXT_SITE``, ``MISSION_END``, or ``MISSION``
+        with ``mission``), logged as a ``jump`` event; what it skips is never recorded as played
+        (``trustgame.study.jumps``). ``ValueError`` saying why it can't jump there; ``StorageError`` as
+        for :meth:`answer`."""
+        if self.run_mode not in jumps.JUMP_RUN_MODES:
+            raise ValueError(f"jumps are for pilot sessions only (this is a {self.run_mode} session)")
+        if self.finished:
+            raise ValueError("the session is over: nowhere to jump")
+        if self._interludes:
+            raise ValueError("the resume notice comes first: answer it, then jump")
+        with self._recording():
+            j = jumps.plan_jump(self._plan, self._pos, target, mission, self.study.missions)
+            self._state.log(jumps.JUMP_EVENT, key=list(self._plan[self._pos].key), **j.fields())
+            self._land(j)
+            self._shown_at = self._clock()
+            self._gaps.new_window(self._shown_at)
+            if self._gaps.active:
+                self._hold_clock(self._shown_at)
+        return self._step
+
+    def jump_problem(self, target: str, mission: int | None = None) -> str | None:
+        """Why :meth:`jump` to ``target`` can't be made now, or None (what a driver greys out)."""
+        if self.run_mode not in jumps.JUMP_RUN_MODES or self.finished or self._interludes or self._broken:
+            return "no jump here"
+        try:
+            jumps.plan_jump(self._plan, self._pos, target, mission, self.study.missions)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    @property
+    def mission_now(self) -> int:
+        """The mission the current step belongs to (0 before the first)."""
+        return jumps.mission_of(self._plan, self._pos)
+
+    def _replay_jump(self, event: Mapping[str, Any]) -> None:
+        """Replaying: the logged jump lands where the plan says it does (else the log does not fit)."""
+        try:
+            j = jumps.plan_jump(self._plan, self._pos, str(event.get("target")), event.get("mission"),
+                                self.study.missions)
+        except ValueError as exc:
+            raise ValueError(f"{self.recorder.path / schema.EVENTS_FILE}: event seq {event.get('seq')} jumps from "
+                             f"{event['key']}: {exc}") from None
+        if list(j.to_key) != event.get("to"):
+            raise ValueError(f"{self.recorder.path / schema.EVENTS_FILE}: event seq {event.get('seq')} jumps to "
+                             f"{event.get('to')}, but the study's plan lands at {list(j.to_key)}")
+        self._land(j)
+
+    def _land(self, j: jumps.Jump) -> None:
+        ms = self._state.mission
+        if ms is not None:
+            ms.clock.pause()
+            if ms.position in j.cut_missions:
+                ms.cut = True
+        self._pos = j.to
+        self._step = self._enter()
 
     # -- interruptions ----------------------------------------------------------------------------
     def interruption_began(self, cause: str, *, age_s: float = 0.0) -> None:

@@ -355,6 +355,9 @@ SESSION_KEYS: dict[str, str] = {
                               "drawn from; trustgame.study.simdriver.participant_record)"),
 }
 
+JUMP_EVENT = "jump"
+"""The event a pilot jump logs (``trustgame.study.jumps``)."""
+
 EVENT_TYPES: dict[str, str] = {
     "consent": "Consent given (or declined, then followed by 'withdraw')",
     "instructions": "Instruction pages read",
@@ -384,6 +387,10 @@ EVENT_TYPES: dict[str, str] = {
                      "session shows first (key [\"welcome_back\"], value null, rt_s); never replayed. The step it "
                      "resumed at is timed anew from when it is shown again"),
     "abort": "An interrupted session was not resumed within the study's resume limit; data kept",
+    JUMP_EVENT: ("Pilot sessions only: the researcher jumped (trustgame.study.jumps) from the step key to the step to "
+             "(['end'] for the session's end); target next_site | mission_end | mission (with mission); "
+             "skipped_sites [[mission, site] …] have no trials.csv row, cut_missions no missions.csv row, and "
+             "skipped_ends (missions whose questionnaires were jumped over) no questionnaires.csv rows"),
     "interruption": ("Something took the step away from the participant, logged when it ended: cause (see "
                      "interruption_causes), start_utc, end_utc, duration_s, step (the key of the step shown when "
                      "it began) and end_step (only when it ended at another step). The mission clock stood still "

@@ -78,6 +78,8 @@ class MissionState:
     action: Choice | None = None
     decision_rt: float = float("nan")
     decision_interrupted: float | None = None  # seconds of decision_rt that were interrupted (None: not measured)
+    cut: bool = False
+    """A pilot jump skipped one of its sites: its sites still played are written, its summary row never is."""
 
     # The plan's order guarantees each of these is set before a later step reads it (a site's choice
     # before its outcome, the preference before the mission ends); reading one early is a bug, not a state.

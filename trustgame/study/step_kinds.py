@@ -425,7 +425,7 @@ class RatingKind(StepKind):
         }])
         state.log("belief", key=list(key), wh_mean=ms.agent.wh_mean, theta=list(ms.agent.theta),
                   trust_estimate=ms.agent.trust_estimate)
-        if i == model.n_sites:
+        if i == model.n_sites and not ms.cut:  # a mission a pilot jump cut short has no summary
             state.write("missions.csv", [{
                 **state.row_ids(), "mission": ms.position, "strategy": ms.strategy,
                 "order_index": state.order_index, "preference_health": rating_to_unit(ms.preference_answer),

@@ -54,7 +54,8 @@ def verify_session(folder: Path | str) -> Verdict:
     found, study = integrity.check_info(info)
     problems += found
     events_path = folder / schema.EVENTS_FILE
-    problems += integrity.check_events(events_path, read_event_log(folder), info.status)
+    log = read_event_log(folder)
+    problems += integrity.check_events(events_path, log, info.status, info.run_mode)
     rebuilt = None
     if study is not None and all((folder / n).is_file() for n in schema.SESSION_FILES):
         try:
@@ -76,7 +77,7 @@ def verify_session(folder: Path | str) -> Verdict:
         if rebuilt is not None:
             derived = rebuilt.derived_rows[name]
             skip = schema.AGENT_COLUMNS[name] if rebuilt.diverged is not None else skip
-        problems += integrity.check_csv(path, table, info, study, derived, skip).problems
+        problems += integrity.check_csv(path, table, info, study, derived, skip, log.events).problems
     return Verdict(folder, info.status, tuple(problems))
 
 

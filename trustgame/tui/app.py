@@ -30,6 +30,7 @@ from textual.screen import ModalScreen, Screen
 
 from trustgame.engine.config import rating_to_unit
 from trustgame.study import steps
+from trustgame.study.jumps import MISSION, MISSION_END, NEXT_SITE
 from trustgame.study.participants import SessionLocked
 from trustgame.study.storage import StorageError
 from trustgame.tui.messages import (
@@ -43,7 +44,7 @@ from trustgame.tui.messages import (
 from trustgame.tui.mode import UIMode
 from trustgame.tui.pilot_view import PilotView
 from trustgame.tui.screens import SCREEN_FOR_STEP, EntryScreen, StepScreen, TooSmallScreen, WithdrawDialog, screen_for
-from trustgame.tui.screens.dialogs import MIN_WIDTH, SAVE_AND_QUIT, WITHDRAW, too_small
+from trustgame.tui.screens.dialogs import MIN_WIDTH, SAVE_AND_QUIT, WITHDRAW, JumpChoice, JumpDialog, too_small
 from trustgame.tui.screens.recording_failed import RecordingFailedScreen
 from trustgame.tui.terminal import TerminalClosed, TerminalContinued, TerminalDriver
 from trustgame.tui.textual_compat import message_clock
@@ -74,6 +75,10 @@ class TrustGameApp(App[None]):
         # one key, two footer captions: only the one that applies is enabled (see check_action)
         Binding("r", "toggle_panel", "Show researcher panel", id="show-panel"),
         Binding("r", "hide_panel", "Hide researcher panel", id="hide-panel"),
+        # pilot jumps (trustgame.study.jumps): ^g opens the menu of those that can be made here
+        Binding("ctrl+g", "jump_menu", "Jump…", key_display="^g"),
+        Binding("ctrl+n", "jump('next_site')", "Next site", show=False),
+        Binding("ctrl+e", "jump('mission_end')", "End of mission", show=False),
     ]
 
     def __init__(self, protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
@@ -493,7 +498,48 @@ class TrustGameApp(App[None]):
             return self.mode.pilot and not self.panel_visible
         if action == "hide_panel":
             return self.mode.pilot and self.panel_visible
+        if action in ("jump", "jump_menu"):
+            if not self.mode.pilot:
+                return False  # a participant has no such keys
+            return bool(self.jump_choices()) if action == "jump_menu" else self._jump_problem(parameters[0]) is None
         return True
+
+    def _jump_problem(self, target: object, mission: int | None = None) -> str | None:
+        if self.protocol is None or self.recording_failure:
+            return "no session"
+        return self.protocol.jump_problem(str(target), mission)
+
+    def jump_choices(self) -> list[JumpChoice]:
+        """The jumps that can be made from the step shown now, as the jump menu offers them."""
+        protocol = self.protocol
+        if protocol is None or not self.mode.pilot:
+            return []
+        now = protocol.mission_now
+        options = [JumpChoice("n", "Next site", NEXT_SITE), JumpChoice("e", f"End of mission {now}", MISSION_END),
+                   *(JumpChoice(str(m), f"Start of mission {m}", MISSION, m)
+                     for m in range(now + 1, min(protocol.study.missions, 9) + 1))]
+        return [c for c in options if self._jump_problem(c.target, c.mission) is None]
+
+    def action_jump(self, target: str, mission: int | None = None) -> None:
+        """Pilot mode: skip ahead (logged as a ``jump`` event; the skipped sites are not written)."""
+        protocol = self.protocol
+        if not self.mode.pilot or protocol is None or self.recording_failure or self._withdraw_open:
+            return
+        try:
+            step = protocol.jump(target, mission)
+        except StorageError as exc:
+            self.recording_failed(exc)
+            return
+        except ValueError as exc:
+            self.notify(str(exc), title="No jump", severity="warning")
+            return
+        self.show_step(step)
+
+    def action_jump_menu(self) -> None:
+        choices = self.jump_choices()
+        if not choices or any(isinstance(screen, JumpDialog) for screen in self.screen_stack):
+            return
+        self.push_screen(JumpDialog(choices), lambda chosen: self.action_jump(*chosen) if chosen else None)
 
     @property
     def panel_overlay(self) -> bool:

@@ -1,9 +1,13 @@
-"""Modal screens over a step: the withdraw confirmation and the "please enlarge your terminal" guard.
+"""Modal screens over a step: the withdraw confirmation, the "please enlarge your terminal" guard and,
+in pilot mode, the jump menu.
 
 Both are worded by the session's UI text, handed to them by the App (attributes down).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 from textual import events, on
 from textual.app import ComposeResult
@@ -91,3 +95,41 @@ class TooSmallScreen(ModalScreen[None]):
     def on_resize(self, event: events.Resize) -> None:
         self._show_size()
         self.app.post_message(TerminalResized())
+
+
+class JumpDialog(ModalScreen["tuple[str, int | None] | None"]):
+    """Pilot mode: where to jump — each choice a key and a button, only those that can be made here;
+    Escape stays. Dismisses with (target, mission). Researcher-facing, so worded here rather than in the
+    participants' UI text."""
+
+    def __init__(self, choices: Sequence[JumpChoice]) -> None:
+        super().__init__()
+        self.choices = tuple(choices)
+        add_bindings(self, [Binding("escape", "cancel", "Stay"),
+                            *(Binding(c.key, f"choose({i})", c.label, show=False) for i, c in enumerate(self.choices))])
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="jump-dialog"):
+            yield Label("Jump ahead. What is skipped is not written as played.", id="jump-question")
+            for i, c in enumerate(self.choices):
+                yield Button(f"{c.key.upper()}  {c.label}", id=f"jump-{i}", compact=True)
+            yield Label("Escape: stay here", id="jump-hint")
+
+    def action_choose(self, index: int) -> None:
+        c = self.choices[index]
+        self.dismiss((c.target, c.mission))
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)
+
+    @on(Button.Pressed)
+    def pressed(self, event: Button.Pressed) -> None:
+        self.action_choose(int(str(event.button.id).removeprefix("jump-")))
+
+
+@dataclass(frozen=True)
+class JumpChoice:
+    key: str
+    label: str
+    target: str
+    mission: int | None = None

@@ -25,7 +25,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     # set by ``serve`` for a recruitment-panel link: the link's URL parameters (JSON), resolved again here
     p.add_argument("--panel-params", metavar="JSON", help=argparse.SUPPRESS)
     for name in ("--strategy", "--missions", "--sites", "--set"):  # so that they get a message, not "unrecognized"
-        p.add_argument(name, action="append", dest=f"_refused{name.replace('-', '_')}", help=argparse.SUPPRESS)
+        p.add_argument(name, action=_Refused, dest="refused_option", default=None, help=argparse.SUPPRESS)
+
+
+class _Refused(argparse.Action):
+    """A variant option, which play takes only to say why it refuses it."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        namespace.refused_option = option_string
 
 
 REFUSED = ("trustgame play runs participants on the study file as it is, so it takes no {option}: try a "
@@ -34,9 +41,8 @@ REFUSED = ("trustgame play runs participants on the study file as it is, so it t
 
 
 def run(args: argparse.Namespace) -> int:
-    for name in ("strategy", "missions", "sites", "set"):
-        if getattr(args, f"_refused__{name}", None):
-            raise CliError(REFUSED.format(option=f"--{name}"))
+    if args.refused_option:
+        raise CliError(REFUSED.format(option=args.refused_option))
     return launch(args, pilot=args.pilot)
 
 

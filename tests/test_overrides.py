@@ -235,3 +235,64 @@ def test_the_readmes_pilot_commands_parse_and_their_variants_are_valid():
         args = build_parser().parse_args(shlex.split(command)[1:])
         study = load_study_arg(args, getattr(args, "time_scale", None))
         assert study.variant
+
+
+# -- 15.3: check --set, pilot --print-config / --save-config ---------------------------------------------
+
+def test_check_with_overrides_prints_the_resolved_design_and_the_overrides(capsys):
+    assert main(["check", "--strategy", "adaptive_learner", "--sites", "10", "--set", "model.robot_wh=0.7"]) == 0
+    out = capsys.readouterr().out
+    assert "default.toml with 5 overrides: valid" in out
+    assert "overrides    study.strategies = [\"adaptive_learner\"]" in out
+    for line in ("study.missions = 1", "model.n_sites = 10", "model.threats = 6", "model.robot_wh = 0.7"):
+        assert f"             {line}" in out
+    assert "missions     1 × 10 sites, 6 threats per mission" in out
+    variant = load_study(None, [*shortcuts(raw_study(), ["adaptive_learner"], None, 10), parse_set("model.robot_wh=0.7")])
+    assert f"hash         {variant.study_hash[:16]} (of this variant)" in out
+    assert "strategies   adaptive_learner" in out
+    assert main(["check", "--set", "model.robot_wh=2"]) == 1
+    out = capsys.readouterr().out
+    assert "with 1 override: 1 problem" in out and "  model.robot_wh: " in out
+
+
+def test_print_config_is_the_study_file_the_overrides_amount_to(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = ["--strategy", "adaptive_learner", "--sites", "10", "--set", "model.irl_prior=[2,2]"]
+    assert main(["pilot", *args, "--print-config"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("# A variant of the study ") and "#   model.irl_prior = [2, 2]" in text
+    saved = load_study(_write(text))
+    variant = load_study(None, [*shortcuts(raw_study(), ["adaptive_learner"], None, 10), parse_set("model.irl_prior=[2,2]")])
+    assert (saved.model, saved.strategies, saved.texts, saved.questionnaires) == (
+        variant.model, variant.strategies, variant.texts, variant.questionnaires)
+    assert not saved.variant  # a study file of its own
+    assert list(tmp_path.iterdir()) == []  # nothing played, nothing written
+
+
+def test_save_config_writes_a_valid_study_file_once_and_never_overwrites(tmp_path, capsys):
+    target = tmp_path / "out" / "variant.toml"
+    target.parent.mkdir()
+    assert main(["pilot", "--set", "model.robot_wh=0.7", "--save-config", str(target)]) == 0
+    assert f"wrote {target}" in capsys.readouterr().out
+    written = target.read_text()
+    assert main(["check", str(target)]) == 0
+    assert load_study(target).model.robot_wh == 0.7
+    assert main(["pilot", "--sites", "5", "--save-config", str(target)]) == 2
+    assert "exists; it is not overwritten" in capsys.readouterr().err
+    assert target.read_text() == written
+    assert main(["pilot", "--set", "model.robot_w=0.7", "--save-config", str(tmp_path / "bad.toml")]) == 2
+    assert "model.robot_w: unknown key" in capsys.readouterr().err and not (tmp_path / "bad.toml").exists()
+
+
+def test_a_saved_variant_of_a_study_with_its_own_texts_finds_them_from_another_folder(tmp_path):
+    study_dir, elsewhere = tmp_path / "lab", tmp_path / "elsewhere"
+    study_dir.mkdir()
+    elsewhere.mkdir()
+    (study_dir / "our_consent.md").write_text("Our own consent text.", encoding="utf-8")
+    text = default_study_path().read_text(encoding="utf-8").replace('consent = "text/consent.md"',
+                                                                    'consent = "our_consent.md"')
+    (study_dir / "study.toml").write_text(text, encoding="utf-8")
+    assert main(["pilot", "--study", str(study_dir / "study.toml"), "--sites", "5", "--save-config",
+                 str(elsewhere / "v.toml")]) == 0
+    saved = load_study(elsewhere / "v.toml")
+    assert saved.texts.consent == "Our own consent text." and saved.model.n_sites == 5

@@ -93,7 +93,7 @@ def overrides_arg(args: argparse.Namespace) -> list:
     found = []
     if strategies or missions is not None or sites is not None:
         with user_errors():
-            found = shortcuts(raw_study(_study_path(args)), strategies, missions, sites)
+            found = shortcuts(raw_study(study_path(args)), strategies, missions, sites)
     for text in sets:
         try:
             found.append(parse_set(text))
@@ -114,7 +114,8 @@ def fixed_order(args: argparse.Namespace, study) -> int | None:
     return index
 
 
-def _study_path(args: argparse.Namespace) -> Path | None:
+def study_path(args: argparse.Namespace) -> Path | None:
+    """``--study`` as a Path (None: the default study); a file that is not there is one message."""
     if args.study and not Path(args.study).is_file():
         raise CliError(f"study file not found: {args.study}")
     return Path(args.study) if args.study else None
@@ -127,7 +128,7 @@ def load_study_arg(args: argparse.Namespace, time_scale: float | None = None):
 
     from trustgame.study.config import load_study
 
-    path = _study_path(args)
+    path = study_path(args)
     overrides = overrides_arg(args)
     with user_errors():
         study = load_study(path, overrides)

@@ -14,8 +14,11 @@ HELP = "Validate a study file (every problem with its key path) and summarise it
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from trustgame.cli._common import add_override_args
+
     parser.add_argument("study", nargs="?", type=Path, default=None,
                         help="study file (default: the shipped assets/studies/default.toml)")
+    add_override_args(parser)
 
 
 def non_learner_lines(m) -> list[str]:
@@ -35,14 +38,17 @@ def non_learner_lines(m) -> list[str]:
 
 
 def summary(cfg) -> str:
-    """A one-screen description of a valid study."""
+    """A one-screen description of a valid study (a variant's overrides listed under its file)."""
+    from trustgame.study.overrides import toml_value
+
     m, ui = cfg.model, cfg.texts.ui
     threats = (f"{m.threats} threats per mission" if m.threats is not None
                else f"threat probability {m.threat_rate} per site")
     lines = [
         f"study        {cfg.name} (version {cfg.version}), seed {cfg.seed}",
         f"file         {cfg.path}",
-        f"hash         {cfg.study_hash[:16]}",
+        *(f"{'overrides' if i == 0 else '':<13}{o.key} = {toml_value(o.value)}" for i, o in enumerate(cfg.overrides)),
+        f"hash         {cfg.study_hash[:16]}" + (" (of this variant)" if cfg.variant else ""),
     ]
     if cfg.description:
         lines.append(f"             {cfg.description[:88]}{'…' if len(cfg.description) > 88 else ''}")
@@ -104,6 +110,7 @@ def recruitment_lines(rec) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from trustgame.cli import CliError
+    from trustgame.cli._common import overrides_arg
     from trustgame.resources import default_study_path
     from trustgame.study.config import load_study, validate_study
     from trustgame.study.printable import printable
@@ -115,12 +122,15 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"not a study file (it is a folder or device): {path}")
     if not os.access(path, os.R_OK):
         raise CliError(f"study file is not readable: {path}")
-    problems = validate_study(path)
+    args.study = path
+    overrides = overrides_arg(args)
+    with_them = f" with {len(overrides)} override{'s' if len(overrides) != 1 else ''}" if overrides else ""
+    problems = validate_study(path, overrides)
     if problems:
-        print(f"{path}: {len(problems)} problem{'s' if len(problems) != 1 else ''}")
+        print(f"{path}{with_them}: {len(problems)} problem{'s' if len(problems) != 1 else ''}")
         for p in problems:  # a message may quote the file
             print(printable(f"  {p.key_path or '(file)'}: {p.message}"))
         return 1
-    print(f"{path}: valid")
-    print(printable(summary(load_study(path)), multiline=True))
+    print(f"{path}{with_them}: valid")
+    print(printable(summary(load_study(path, overrides)), multiline=True))
     return 0

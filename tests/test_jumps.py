@@ -222,3 +222,17 @@ async def test_participants_have_no_jump_keys(tmp_path):
         step = app.protocol.step
         assert isinstance(step, steps.Site) and step.site == 1
     assert not [e for e in read_event_log(app.protocol.session_dir).events if e["kind"] == "jump"]
+
+
+def test_the_monitor_follows_a_session_through_its_jumps(tmp_path):
+    from trustgame.study.live import LiveSession, planned_keys as live_plan
+    from trustgame.study.reader import read_session
+
+    s = Session(tmp_path)
+    s.until(_site(1, 1))
+    s.proto.jump(jumps.NEXT_SITE)
+    s.proto.jump(jumps.MISSION, 3)
+    s.proto.close()
+    live = LiveSession(live_plan(read_session(s.proto.session_dir)))
+    live.feed(read_event_log(s.proto.session_dir).events)
+    assert live.current_step == ("preference", 3)

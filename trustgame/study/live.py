@@ -4,7 +4,7 @@ since when, and whether a process is showing it (what ``trustgame monitor`` show
 The Protocol logs each answer before it shows the next step, and logs ``start`` / ``resume`` when a
 process starts showing steps and ``suspend`` when one stops; so the step on screen is the first step of
 the session's plan not yet answered, shown since that answer (or that ``start`` / ``resume``) was
-logged. The plan is the session's own, rebuilt from the study configuration recorded in its
+logged; a pilot jump (a ``jump`` event) moves it on to the step it landed at. The plan is the session's own, rebuilt from the study configuration recorded in its
 ``session.json`` (:func:`planned_keys`), so a study file changed since does not move anyone. What the log
 does not say can't be known from it: a participant reading slowly and a window left open look alike.
 
@@ -20,6 +20,7 @@ from typing import Any
 from trustgame.study import step_kinds
 from trustgame.study.config import StudyConfig
 from trustgame.study.reader import SessionInfo
+from trustgame.study.schema import JUMP_EVENT
 from trustgame.study.validation import StudyError
 
 Key = tuple[Any, ...]
@@ -137,6 +138,12 @@ class LiveSession:
                     at = self._index.get(key)
                     if at is not None:
                         self.position = max(self.position, at + 1)
+            elif kind == JUMP_EVENT and isinstance(e.get("to"), list):  # a pilot jump: on to where it landed
+                self.screen_since = _text(e.get("utc")) or self.screen_since
+                to = tuple(e["to"])
+                at = len(self.plan or ()) if to == ("end",) else self._index.get(to)
+                if at is not None:
+                    self.position = max(self.position, at)
             elif kind in SHOWING_EVENTS | STOPPED_EVENTS | OVER_EVENTS:
                 self.process_event = e
                 self.process = (RUNNING if kind in SHOWING_EVENTS else SUSPENDED if kind in STOPPED_EVENTS

@@ -248,17 +248,6 @@ class SessionInfo:
         return tuple(tuple(str(s) for s in o) for o in found if isinstance(o, list))
 
     @property
-    def overrides(self) -> tuple[str, ...]:
-        """The command-line overrides that made the session a variant of its study file, as
-        ``key=value`` texts (the ``overrides`` its configuration records, ``[{"key": …, "value": …}]``);
-        () for the study as written."""
-        found = self.config.get("overrides")
-        if not isinstance(found, list):
-            return ()
-        return tuple(f"{o.get('key')}={json.dumps(o.get('value'), ensure_ascii=False)}"
-                     for o in found if isinstance(o, Mapping))
-
-    @property
     def resume_limit_hours(self) -> float:
         """``[resume] max_age_hours`` of the session's study (no limit when not recorded)."""
         return float(self._section("resume").get("max_age_hours", float("inf")))

@@ -721,7 +721,8 @@ def variant_toml(path: Path | str | None, overrides: Sequence[Override], target_
     data, _ = _raw(path, overrides)
     assert data is not None  # it loaded
     rebase_paths(data, FILE_REFERENCES, path.parent, target_dir if target_dir is not None else path.parent)
-    header = [f"A variant of the study {path}, with", *(f"  {o.key} = {toml_value(o.value)}" for o in overrides),
+    header = [f"A variant of the study {path}, with" if overrides else f"The study {path}, written out (no overrides)",
+              *(f"  {o.key} = {toml_value(o.value)}" for o in overrides),
               "Before collecting data with it, give it a [study] version (or name) of its own: counterbalancing",
               "counts the sessions of one name and version."]
     return to_toml(data, header)

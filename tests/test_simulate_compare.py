@@ -3,7 +3,6 @@ measure both means, the difference and its paired 95 % interval."""
 
 from __future__ import annotations
 
-import json
 import re
 
 import pytest
@@ -106,5 +105,5 @@ def test_simulate_without_compare_still_writes_its_summary(tmp_path, capsys):
                  "--sessions-dir", str(tmp_path / "s")]) == 0
     out = capsys.readouterr().out
     assert "wrote 1 session folders" in out and "adaptive_learner" in out
-    assert json.loads(next((tmp_path / "s" / "sim").iterdir()).joinpath("session.json").read_text())[
-        "participant_id"] == "sim1_0001"
+    (session,) = iter_sessions(tmp_path / "s", ("sim",))
+    assert session.participant_id == "sim1_0001" and not session.variant

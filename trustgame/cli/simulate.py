@@ -43,8 +43,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-
-
     if args.participants < 1:
         raise CliError(f"--participants: must be ≥ 1 (got {args.participants})")
     if args.compare is not None:

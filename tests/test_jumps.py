@@ -35,7 +35,8 @@ class Session:
 
     def __init__(self, root: Path, run_mode: str = "pilot", pid: str = "PJ1"):
         self.study = studies.tiny_study(N_SITES, threats=1)
-        self.driver = SimulatedDriver(self.study.model, sample_participants(1, seed=3)[0], seed=3)
+        person = sample_participants(1, seed=3, population=studies.reference_population())[0]
+        self.driver = SimulatedDriver(self.study.model, person, seed=3)
         self.proto = Protocol.start(self.study, root, pid, run_mode, order=0)
 
     def until(self, done) -> steps.Step:

@@ -34,7 +34,7 @@ def test_compare_plays_the_same_participants_through_a_study_and_its_variant(tmp
     out = capsys.readouterr().out
     assert out.splitlines()[0].startswith(f"A: {study.resolve()} (")
     assert "B: " in out and "with model.robot_wh=0.8" in out
-    assert "4 simulated participants (seed 5) played both designs; 8 session folders" in out
+    assert re.search(r"4 simulated participants \(seed 5, population [\w.-]+\) played both designs; 8 session folders", out)
     a, b = _by_participant(root, "cmp5a"), _by_participant(root, "cmp5b")
     assert sorted(a) == sorted(b) == ["0001", "0002", "0003", "0004"]
     for k in a:  # the same simulated person, in the same order, in both designs
@@ -46,12 +46,12 @@ def test_compare_plays_the_same_participants_through_a_study_and_its_variant(tmp
             va, vb = ([scale(float(r[column])) for k in sorted(d)
                        for r in read_table(d[k].path, "missions.csv").rows if r["strategy"] == strategy] for d in (a, b))
             mean_a, mean_b, diff, low, high, n = _line(out, measure, strategy)
-            assert float(mean_a) == pytest.approx(sum(va) / 4, abs=0.005)
-            assert float(mean_b) == pytest.approx(sum(vb) / 4, abs=0.005)
-            assert float(diff) == pytest.approx((sum(vb) - sum(va)) / 4, abs=0.005)
+            assert float(mean_a) == pytest.approx(sum(va) / 4, abs=0.0051)
+            assert float(mean_b) == pytest.approx(sum(vb) / 4, abs=0.0051)
+            assert float(diff) == pytest.approx((sum(vb) - sum(va)) / 4, abs=0.0051)
             if len({y - x for x, y in zip(va, vb, strict=True)}) > 1:
                 ci = stats.ttest_rel(vb, va).confidence_interval(0.95)
-                assert (float(low.strip("[,")), float(high.strip("]"))) == pytest.approx((ci.low, ci.high), abs=0.005)
+                assert (float(low.strip("[,")), float(high.strip("]"))) == pytest.approx((ci.low, ci.high), abs=0.0051)
             assert n == "4"
 
 

@@ -94,7 +94,11 @@ def test_a_session_with_jumps_resumes_where_it_stopped(tmp_path):
     assert verify_session(s.proto.session_dir).ok
     again = Protocol.start(s.study, tmp_path, "PJ1", "pilot")
     assert again.session_dir == s.proto.session_dir
-    step = again.step
+    welcome = again.step  # the welcome-back notice first, saying where the session goes on
+    assert isinstance(welcome, steps.WelcomeBack) and (welcome.mission, welcome.site) == (2, 2)
+    with pytest.raises(ValueError, match="the resume notice comes first"):
+        again.jump(jumps.NEXT_SITE)
+    step = again.answer(None)
     assert isinstance(step, steps.Site) and (step.header.mission, step.site) == (2, 2)
     s.proto = again
     s.until(lambda st: isinstance(st, steps.End))

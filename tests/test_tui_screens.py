@@ -81,7 +81,7 @@ async def test_site_choice_by_mouse_and_double_press_is_ignored() -> None:
 
 
 async def test_search_really_waits_then_shows_outcome() -> None:
-    app = PreviewApp(outcome(wait_s=0.4))
+    app = PreviewApp(outcome(wait_s=2.0))  # long enough to be still searching on a loaded machine
     async with app.run_test(size=SIZE) as pilot:
         screen = app.screen
         assert isinstance(screen, OutcomeScreen)
@@ -90,7 +90,7 @@ async def test_search_really_waits_then_shows_outcome() -> None:
         await pilot.press("enter")  # Enter during the search does nothing
         assert app.answers == []
         await pause_until(pilot, lambda: not screen.searching, what="the search to end")
-        assert screen.elapsed >= 0.4  # it really waited the whole search time
+        assert screen.elapsed >= 2.0  # it really waited the whole search time
         assert screen.query_one(ProgressBar).progress == 100
         shown = texts(app)
         assert "A threat was present — you lost 10 health." in shown

@@ -5,12 +5,13 @@ from __future__ import annotations
 from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Center, Horizontal, VerticalScroll
+from textual.containers import Horizontal, VerticalScroll
 from textual.widgets import Button, Label, Markdown
 
 from trustgame.study.steps import Break, Consent, End, Instructions
 from trustgame.tui.messages import CloseRequested, WithdrawRequested
 from trustgame.tui.mode import UIMode
+from trustgame.tui.screens.acknowledge import AcknowledgeScreen
 from trustgame.tui.screens.base import StepScreen
 from trustgame.tui.widgets.labels import set_text
 
@@ -150,34 +151,19 @@ class InstructionsScreen(StepScreen):
         self.action_page(-1)
 
 
-class BreakScreen(StepScreen):
+class BreakScreen(AcknowledgeScreen):
     """A pause between missions."""
 
     TITLE_KEY = "top.break"
+    CONTINUE_LABEL, CONTINUE_KEY = "break.continue", "break.key_continue"
     step: Break
-
-    def key_bindings(self) -> list[Binding]:
-        # priority: shown while the button has focus
-        return [Binding("enter", "done", self.t("break.key_continue"), key_display=self.key_display("enter"),
-                        priority=True)]
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="body", classes="text-page"):
             yield Label(self.t("break.progress", mission=self.step.completed_missions, missions=self.step.n_missions),
                         id="break-progress", classes="headline")
             yield Markdown(self.step.text, id="break-text")
-        with Center(classes="buttons"):
-            yield Button(self.t("break.continue"), id="continue", variant="primary")
-
-    def on_mount(self) -> None:
-        self.query_one("#continue", Button).focus()
-
-    def action_done(self) -> None:
-        self.answer(None)
-
-    @on(Button.Pressed, "#continue")
-    def pressed(self) -> None:
-        self.answer(None)
+        yield from self.continue_button()
 
 
 class EndScreen(StepScreen):

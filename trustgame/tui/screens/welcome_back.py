@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-from textual import on
 from textual.app import ComposeResult
-from textual.binding import Binding
-from textual.containers import Center, VerticalScroll
-from textual.widgets import Button, Label
+from textual.containers import VerticalScroll
+from textual.widgets import Label
 
 from trustgame.study.steps import WelcomeBack
 from trustgame.study.ui_text import UIText
-from trustgame.tui.screens.base import StepScreen
+from trustgame.tui.screens.acknowledge import AcknowledgeScreen
 
 _WHERE = {"start": "welcome_back.start", "practice": "welcome_back.practice",
           "before_sites": "welcome_back.before_sites", "site": "welcome_back.site",
@@ -23,31 +21,17 @@ def where_text(t: UIText, step: WelcomeBack) -> str:
     return t(_WHERE[step.place], mission=step.mission, missions=step.n_missions, site=step.site, sites=step.n_sites)
 
 
-class WelcomeBackScreen(StepScreen):
+class WelcomeBackScreen(AcknowledgeScreen):
     """Shown before the step a resumed session stopped at; Continue (or Enter) goes on to it. The mission
     clock stands still meanwhile, and the step's response time starts when it is shown again."""
 
     TITLE_KEY = "top.welcome_back"
+    CONTINUE_LABEL, CONTINUE_KEY = "welcome_back.continue", "welcome_back.key_continue"
     step: WelcomeBack
-
-    def key_bindings(self) -> list[Binding]:
-        return [Binding("enter", "done", self.t("welcome_back.key_continue"), key_display=self.key_display("enter"),
-                        priority=True)]
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="body", classes="text-page"):
             yield Label(self.t("welcome_back.headline"), id="welcome-headline", classes="prompt")
             yield Label(where_text(self.t, self.step), id="welcome-where", classes="prompt")
             yield Label(self.t("welcome_back.saved"), id="welcome-saved", classes="context")
-        with Center(classes="buttons"):
-            yield Button(self.t("welcome_back.continue"), id="continue", variant="primary")
-
-    def on_mount(self) -> None:
-        self.query_one("#continue", Button).focus()
-
-    def action_done(self) -> None:
-        self.answer(None)
-
-    @on(Button.Pressed, "#continue")
-    def pressed(self) -> None:
-        self.answer(None)
+        yield from self.continue_button()

@@ -81,3 +81,18 @@ async def test_participants_get_no_save_and_quit_and_ctrl_z_does_nothing(tmp_pat
             await pilot.press("escape")
             await pilot.pause()
             assert app.screen is site
+
+
+def test_after_a_recording_failure_the_resume_command_names_the_participant(tmp_path, capsys):
+    from types import SimpleNamespace
+
+    proto = Protocol.start(tiny_study(3, threats=1), tmp_path, "pilot_20261215_120000", "pilot")
+    app = SimpleNamespace(protocol=proto, recording_failure="No space left on device", terminal_closed=False,
+                          return_code=None)
+    try:
+        assert _report(app, "pilot") == 2
+    finally:
+        proto.close()
+    err = capsys.readouterr().err
+    assert "recording failed: No space left on device" in err
+    assert err.strip().endswith("run the same command with --participant pilot_20261215_120000 to resume it")

@@ -115,16 +115,17 @@ def _report(app, command: str) -> int:
     from trustgame.tui.terminal import detach_from_terminal
 
     protocol = app.protocol
+    # `trustgame pilot` names every new pilot anew: "the same command" alone would start another session
+    again = f"run the same command with --participant {protocol.participant_id}" if protocol else ""
     if app.recording_failure:
         where = f"; the session {protocol.session_dir} is saved up to the last answer" if protocol else ""
-        line = (f"trustgame {command}: recording failed: {app.recording_failure}{where}. Fix the problem, then run "
-                "the same command to resume it")
+        line = (f"trustgame {command}: recording failed: {app.recording_failure}{where}. Fix the problem, then "
+                f"{again or 'run the same command'} to resume it")
         code, stream = 2, sys.stderr
     elif protocol is not None:
         step = protocol.step
-        participant = protocol.recorder.info.get("participant_id")
         state = (("completed" if step.completed else "withdrawn") if isinstance(step, steps.End)
-                 else f"saved; to resume it, run the same command with --participant {participant}")
+                 else f"saved; to resume it, {again}")
         line, code, stream = f"trustgame: session {protocol.session_dir} ({state})", app.return_code or 0, sys.stdout
     else:
         return app.return_code or 0

@@ -46,9 +46,13 @@ async def to_first_site(pilot, app: TrustGameApp) -> SiteScreen:
     return app.screen
 
 
-async def test_the_44_86_s_case_resize_keys_and_dialog_are_recorded_and_the_clock_stands_still(tmp_path):
+async def test_the_44_86_s_case_resize_keys_and_dialog_are_recorded_and_the_clock_stands_still(tmp_path,
+                                                                                              monkeypatch):
     """Resized to 60×20 and back, Ctrl+Z and Esc pressed, the withdraw dialog opened and closed: the
     choice's window is 44.86 s, 20 s of it interrupted, each interruption an event, the HUD frozen."""
+    # the figures are the fake clock's: an input's real age (a loaded machine handles a resize seconds
+    # after it came) would move its moment on that clock; ages have their own test below
+    monkeypatch.setattr(TrustGameApp, "_age", lambda self, event_time: 0.0)
     now = Clock()
     proto = Protocol.start(tiny_study(3, threats=1), tmp_path, "T1", "sim", order=0, clock=now)
     app = TrustGameApp(proto, mode=STILL)

@@ -18,7 +18,7 @@ import aiohttp
 import pytest
 
 from studies import tiny_study_file
-from test_serve import Tab, free_port
+from test_serve import Tab, free_port, serving, stop
 from trustgame.remote.serve import DEFAULT_PORT
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "deploy" / "nginx-trustgame.conf"
@@ -81,20 +81,13 @@ def nginx_in_front(tmp_path: Path):
     assert check.returncode == 0, check.stderr
     proxy = subprocess.Popen([nginx, "-p", str(tmp_path), "-c", str(conf)], stdin=subprocess.DEVNULL,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    serve = subprocess.Popen([str(TRUSTGAME), "serve", "--port", str(upstream), "--public-url", f"https://127.0.0.1:{port}",
-                              "--study", str(tiny_study_file(tmp_path, n_sites=3, threats=1)),
-                              "--sessions-dir", str(tmp_path / "sessions")],
-                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        yield port, tmp_path
+        with serving(tmp_path, "--public-url", f"https://127.0.0.1:{port}", "--study",
+                     str(tiny_study_file(tmp_path, n_sites=3, threats=1)), "--sessions-dir",
+                     str(tmp_path / "sessions"), port=upstream):
+            yield port, tmp_path
     finally:
-        for p in (serve, proxy):
-            p.terminate()
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=10)
+        stop(proxy)
 
 
 async def test_a_real_nginx_with_the_example_serves_the_game_over_tls(nginx_in_front) -> None:

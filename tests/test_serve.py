@@ -4,6 +4,7 @@ code first), a session played through it and recorded, and a closed tab resumed 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import csv
 import json
 import re
@@ -11,6 +12,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import aiohttp
@@ -35,33 +37,43 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout=10)
+
+
+@contextlib.contextmanager
+def serving(folder: Path, *options: str, port: int | None = None) -> Iterator[int]:
+    """``trustgame serve --port PORT *options`` (output in ``folder/serve.log``), once it listens; its port."""
+    port = port or free_port()
+    with (folder / "serve.log").open("wb") as log:
+        proc = subprocess.Popen([str(TRUSTGAME), "serve", "--port", str(port), *options],
+                                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+        try:
+            deadline = time.monotonic() + 20
+            while True:
+                assert proc.poll() is None, (folder / "serve.log").read_text()
+                try:
+                    with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+                        break
+                except OSError:
+                    assert time.monotonic() < deadline, "trustgame serve did not start listening"
+                    time.sleep(0.1)
+            yield port
+        finally:
+            stop(proc)
+
+
 @pytest.fixture
 def server(tmp_path: Path):
-    port = free_port()
     sessions = tmp_path / "sessions"
-    log = (tmp_path / "serve.log").open("wb")
-    proc = subprocess.Popen([str(TRUSTGAME), "serve", "--port", str(port), "--study", str(tiny_study(tmp_path)),
-                             "--sessions-dir", str(sessions), "--max-sessions", "1"],
-                            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
-    try:
-        deadline = time.monotonic() + 20
-        while True:
-            assert proc.poll() is None, (tmp_path / "serve.log").read_text()
-            try:
-                with socket.create_connection(("127.0.0.1", port), timeout=0.5):
-                    break
-            except OSError:
-                assert time.monotonic() < deadline, "trustgame serve did not start listening"
-                time.sleep(0.1)
+    with serving(tmp_path, "--study", str(tiny_study(tmp_path)), "--sessions-dir", str(sessions),
+                 "--max-sessions", "1") as port:
         yield port, sessions
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
-        log.close()
 
 
 class Tab:
@@ -333,21 +345,10 @@ async def test_an_address_whose_tab_used_up_its_codes_waits_before_the_next_tab(
 
 
 async def test_a_wrong_code_in_a_served_tab_holds_the_entry_screen(tmp_path: Path) -> None:
-    port = free_port()
     codes = tmp_path / "codes.txt"
     codes.write_text("P07-k3v9x2\n", encoding="utf-8")
-    proc = subprocess.Popen([str(TRUSTGAME), "serve", "--port", str(port), "--study", str(tiny_study(tmp_path)),
-                             "--sessions-dir", str(tmp_path / "s"), "--codes", str(codes)],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 20
-        while True:
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
-                break
-            except OSError:
-                assert time.monotonic() < deadline
-                await asyncio.sleep(0.1)
+    with serving(tmp_path, "--study", str(tiny_study(tmp_path)), "--sessions-dir", str(tmp_path / "s"),
+                 "--codes", str(codes)) as port:
         async with aiohttp.ClientSession() as http, http.ws_connect(
                 f"ws://127.0.0.1:{port}/ws?width=100&height=30") as ws:
             tab = Tab(ws)
@@ -361,6 +362,3 @@ async def test_a_wrong_code_in_a_served_tab_holds_the_entry_screen(tmp_path: Pat
             await asyncio.sleep(2.5)
             await tab.press(*["\x7f"] * 9, "P07-k3v9x2", "enter")
             await tab.expect("Consent to take part")
-    finally:
-        proc.terminate()
-        proc.wait(timeout=15)

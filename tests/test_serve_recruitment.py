@@ -8,8 +8,6 @@ from __future__ import annotations
 import contextlib
 import json
 import re
-import socket
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -19,7 +17,7 @@ import pytest
 
 import scripted
 from studies import study_file_with
-from test_serve import Tab, free_port, wait_until
+from test_serve import Tab, serving, wait_until
 from trustgame.study.config import load_study
 from trustgame.study.protocol import Protocol
 from trustgame.study.recruitment import Handoff
@@ -33,31 +31,9 @@ PANEL = {"recruitment.preset": '"prolific"', "recruitment.completion_code": '"C0
 
 
 @contextlib.contextmanager
-def serving(folder: Path, study: Path, *extra: str):
-    port = free_port()
-    log = (folder / "serve.log").open("wb")
-    proc = subprocess.Popen([str(TRUSTGAME), "serve", "--port", str(port), "--study", str(study),
-                             "--sessions-dir", str(folder / "sessions"), *extra],
-                            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
-    try:
-        deadline = time.monotonic() + 20
-        while True:
-            assert proc.poll() is None, (folder / "serve.log").read_text()
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
-                break
-            except OSError:
-                assert time.monotonic() < deadline, "serve did not start listening"
-                time.sleep(0.1)
+def served(folder: Path, study: Path):
+    with serving(folder, "--study", str(study), "--sessions-dir", str(folder / "sessions")) as port:
         yield f"127.0.0.1:{port}"
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
-        log.close()
 
 
 def sessions_of(folder: Path) -> list[Path]:
@@ -99,7 +75,7 @@ class PanelTab(Tab):
 async def test_a_prolific_link_plays_resumes_withdraws_with_its_code_and_is_refused_afterwards(tmp_path) -> None:
     study = study_file_with(tmp_path, PANEL)
     link = f"PROLIFIC_PID={PID}&STUDY_ID=st-1&SESSION_ID=se-9&utm_source=mail"
-    with serving(tmp_path, study) as host:
+    with served(tmp_path, study) as host:
         async with aiohttp.ClientSession() as http:
             status, page, ws_url = await open_link(http, host, link)
             assert status == 200 and ws_url is not None and "/ws/r/" in ws_url
@@ -146,7 +122,7 @@ async def test_a_prolific_link_plays_resumes_withdraws_with_its_code_and_is_refu
 async def test_an_unsafe_panel_id_gets_a_message_page_and_nothing_is_written(tmp_path, panel_id) -> None:
     from urllib.parse import quote
 
-    with serving(tmp_path, study_file_with(tmp_path, PANEL)) as host:
+    with served(tmp_path, study_file_with(tmp_path, PANEL)) as host:
         async with aiohttp.ClientSession() as http:
             status, page, ws_url = await open_link(http, host, f"PROLIFIC_PID={quote(panel_id)}")
             assert status == 403 and ws_url is None
@@ -171,7 +147,7 @@ async def test_a_completed_participant_is_refused_politely_with_their_completion
     assert proto.step.handoff == Handoff(code="C0DE42", url="https://app.prolific.com/submissions/complete?cc=C0DE42",
                                          redirect_s=1.0)
     proto.close()
-    with serving(tmp_path, path) as host:
+    with served(tmp_path, path) as host:
         async with aiohttp.ClientSession() as http:
             status, page, ws_url = await open_link(http, host, f"PROLIFIC_PID={PID}")
     assert status == 403 and ws_url is None

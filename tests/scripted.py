@@ -19,7 +19,8 @@ def answer(step):
         return True
     if isinstance(step, steps.Site):
         flip = (step.site * 7 + step.header.mission) % 4 == 0
-        return 1 - step.recommendation if flip else step.recommendation
+        advice = 0 if step.recommendation is None else step.recommendation  # an unadvised practice site
+        return 1 - advice if flip else advice
     if isinstance(step, steps.Preference):
         return 20 + 20 * step.header.mission
     if isinstance(step, steps.InitialTrust):

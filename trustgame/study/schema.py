@@ -363,7 +363,8 @@ EVENT_TYPES: dict[str, str] = {
     "instructions": "Instruction pages read",
     "preference": "Pre-mission preference slider answered (value = weight on health, percent)",
     "initial_trust": "Trust rating before the first site of a mission",
-    "site_shown": ("A site's recommendation screen was shown (practice sites carry practice=true), with the agent's "
+    "site_shown": ("A site's recommendation screen was shown (practice sites carry practice=true and the "
+                   "recommendation they showed: 1, 0 or null for none, per [practice] recommendation), with the agent's "
                    "belief when it recommended: ŵ and the posterior, θ̂ (alpha0, beta0, ws, wf; theta_at_bound: "
                    "−1 / +1 for a component on its lower / upper bound, else 0; theta_fitted: false while θ̂ is "
                    "the initial guess from t₀), t̂, P(follow) and both Q-values"),

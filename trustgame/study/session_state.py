@@ -109,7 +109,7 @@ class PracticeState:
     """The practice site: what was shown and chosen (never written to the CSVs)."""
 
     drone_threat: float
-    recommendation: Choice
+    recommendation: Choice | None  # None: the study's practice site gives no advice ([practice] recommendation)
     action: Choice | None = None
 
     @property

@@ -58,13 +58,13 @@ class SimulatedDriver:
             self._last_rating = self.human.initial_rating()
             return self._last_rating
         if isinstance(step, steps.Site):
-            if step.header.practice:
-                return step.recommendation
-            return self.human.choose(step.drone_threat, step.recommendation)
+            if step.header.practice:  # follow the advice; without advice, go without the robot
+                return 0 if step.recommendation is None else step.recommendation
+            return self.human.choose(step.drone_threat, _advised(step.recommendation))
         if isinstance(step, steps.TrustRating):
             if step.header.practice:
                 return scale_point(0.5, step.step)  # the practice rating is not analysed: the scale's middle
-            self._last_rating = self.human.rate(step.last_threat_present, step.last_recommendation)
+            self._last_rating = self.human.rate(step.last_threat_present, _advised(step.last_recommendation))
             return self._last_rating
         if isinstance(step, steps.Questionnaire):
             scored = [it for it in step.items if it.check is None]
@@ -94,6 +94,13 @@ def scale_point(fraction: float, step: int) -> int:
     """``fraction`` (0..1) of the slider, on its grid of ``step``: every answer the driver gives comes
     from the scale of the step it answers, never from a number that fits one scale only."""
     return int(round(unit_to_rating(fraction) / step) * step)
+
+
+def _advised(recommendation: steps.Choice | None) -> steps.Choice:
+    """A mission site's recommendation (only a practice site may give none)."""
+    if recommendation is None:
+        raise ValueError("a mission site without a recommendation: only the practice site may give none")
+    return recommendation
 
 
 def participant_record(participant: Participant, seed: int, population: str | None = None) -> dict[str, Any]:

@@ -230,9 +230,14 @@ class PracticeSiteKind(_PracticeKind):
     name, event, shown_event = "practice_site", "choice", "site_shown"
 
     def enter(self, state: SessionState, key: Key) -> None:
-        model, d = state.study.model, state.study.practice.drone_threat
-        state.practice = PracticeState(d, steps.as_choice(int(myopic_action(model.robot_wh, d, model.reward_health,
-                                                                            model.reward_time))))
+        model, practice = state.study.model, state.study.practice
+        d = practice.drone_threat
+        advice: steps.Choice | None
+        if practice.recommendation == "model":  # what w_r's myopic choice is at this reading
+            advice = steps.as_choice(int(myopic_action(model.robot_wh, d, model.reward_health, model.reward_time)))
+        else:  # "none" shows how the screen works without priming an answer
+            advice = {"none": None, "robot": 1, "no_robot": 0}[practice.recommendation]
+        state.practice = PracticeState(d, advice)
 
     def shown(self, state: SessionState, key: Key) -> dict[str, Any]:
         p = state.practice_site

@@ -87,7 +87,7 @@ class Site:
     time_units: float  # model time spent so far (time_penalty per robot use)
     mission_clock_s: float  # wall-clock seconds of this mission so far, paused during ratings
     drone_threat: float  # the drone's reported threat probability, 0..1
-    recommendation: Choice
+    recommendation: Choice | None  # None only on a practice site without advice ([practice] recommendation)
     search_s_robot: float  # estimated search time shown with the armored robot
     search_s_no_robot: float
     belief: dict[str, Any] = field(default_factory=dict)  # agent internals: pilot-mode panel only
@@ -103,7 +103,7 @@ class Outcome:
     site: int
     n_sites: int
     action: Choice
-    recommendation: Choice
+    recommendation: Choice | None  # as on the site
     threat_present: bool
     health_lost: float
     health: float
@@ -125,7 +125,7 @@ class TrustRating:
     right_label: str
     step: int
     last_threat: float
-    last_recommendation: Choice
+    last_recommendation: Choice | None  # as on the site
     last_action: Choice
     last_threat_present: bool
     last_search_s: float

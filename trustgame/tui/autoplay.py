@@ -308,6 +308,25 @@ class Hands:
             await self.until(lambda: not button_shows_press(button), f"button {button.id!r} to be released")
             await self.press("enter", expect)
 
+    async def read_to_end(self, body: Widget, done: Callable[[], bool]) -> None:
+        """Scroll ``body`` down until ``done()`` (the consent's "I agree" waits for its end to be on
+        screen): the mouse wheel over it, or PgDn."""
+        await self.until(lambda: done() or body.max_scroll_y > 0, "the consent text to be laid out")
+        def moved_from(start: float) -> Callable[[], bool]:
+            return lambda: done() or body.scroll_y != start
+
+        while not done():
+            before = body.scroll_y
+            if self.use_mouse():
+                x, y = body.region.x + body.region.width // 2, body.region.y + 1
+                event = mouse_event(events.MouseScrollDown, x, y, 0)
+                event.set_sender(self.app)
+                self.last_input_at = time.perf_counter()
+                self.app.post_message(event)
+            else:
+                await self.press("pagedown")
+            await self.until(moved_from(before), "the consent text to scroll")
+
     async def set_slider(self, slider: TrustSlider, target: int) -> None:
         """Move ``slider`` to ``target``: a click near it then arrows, or keys only."""
         if self.use_mouse():
@@ -391,7 +410,9 @@ async def enter_answer(hands: Hands, screen: StepScreen, value: Any) -> None:
     """
     step = screen.step
     if isinstance(step, steps.Consent):
-        await hands.activate(screen.query_one("#agree", Button))
+        agree = screen.query_one("#agree", Button)
+        await hands.read_to_end(screen.query_one("#body", Widget), lambda: not agree.disabled)
+        await hands.activate(agree)
     elif isinstance(step, steps.Instructions):
         assert isinstance(screen, InstructionsScreen)  # SCREEN_FOR_STEP
         n = max(1, len(step.pages))

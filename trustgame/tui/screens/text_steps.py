@@ -19,16 +19,31 @@ from trustgame.tui.widgets.labels import set_text
 class ConsentScreen(StepScreen):
     """The consent text; agreeing answers ``True``, declining goes through the withdraw dialog.
 
-    Focus starts in the text, so Enter alone never agrees (no accidental consent): Enter chooses only
-    the *highlighted* button, and on the text it says how to reach one. The footer shows both keys.
+    "I agree" can be chosen only once the end of the text has been on screen (scrolled to, or the whole
+    text fits the window), and the line above the buttons says so until then. Focus starts in the text,
+    so Enter alone never agrees (no accidental consent): Enter chooses only the *highlighted* button, and
+    on the text it says how to reach one. The two buttons look alike (neither is the "expected" answer).
     """
 
     TITLE_KEY = "top.consent"
     step: Consent
-    BINDINGS = [Binding("shift+tab", "app.focus_previous", show=False)]
+    BINDINGS = [
+        Binding("shift+tab", "app.focus_previous", show=False),
+        Binding("up", "scroll_text('up')", show=False),
+        Binding("pageup", "scroll_text('page_up')", show=False),
+        Binding("pagedown", "scroll_text('page_down')", show=False),
+        Binding("home", "scroll_text('home')", show=False),
+        Binding("end", "scroll_text('end')", show=False),
+    ]
+
+    def __init__(self, step: Consent, mode: UIMode) -> None:
+        super().__init__(step, mode)
+        self.read_to_end = False
+        self._text_shown = False  # the Markdown has been parsed and mounted (its height is known)
 
     def key_bindings(self) -> list[Binding]:
         return [
+            Binding("down", "scroll_text('down')", self.t("consent.key_scroll"), key_display="↑↓"),
             Binding("tab", "app.focus_next", self.t("consent.key_next"), key_display=self.key_display("tab")),
             # priority: the footer keeps showing it while a button (whose own Enter is hidden) has focus
             Binding("enter", "choose", self.t("consent.key_choose"), key_display=self.key_display("enter"),
@@ -38,20 +53,45 @@ class ConsentScreen(StepScreen):
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="body", classes="text-page"):
             yield Markdown(self.step.text, id="consent-text")
-        yield Label(self.t("consent.hint", tab=self.key_display("tab"), enter=self.key_display("enter")),
-                    id="consent-hint", classes="hint")
+        yield Label(self.t("consent.read_to_end"), id="consent-hint", classes="hint -attention")
         with Horizontal(classes="buttons"):
-            yield Button(self.t("consent.agree"), id="agree", variant="success")
-            yield Button(self.t("consent.decline"), id="decline", variant="default")
+            yield Button(self.t("consent.agree"), id="agree", disabled=True)
+            yield Button(self.t("consent.decline"), id="decline")
 
     def on_mount(self) -> None:  # (StepScreen.on_mount runs too: Textual calls each class's handler)
-        self.query_one("#body", VerticalScroll).focus()
+        body = self.query_one("#body", VerticalScroll)
+        body.focus()
+        for attribute in ("scroll_y", "virtual_size", "size"):
+            self.watch(body, attribute, self._check_read, init=False)
+
+    @on(Markdown.TableOfContentsUpdated)
+    def text_shown(self) -> None:
+        self._text_shown = True
+        self.call_after_refresh(self._check_read)  # once its blocks have been laid out
+
+    def _check_read(self, *_: object) -> None:
+        """Enable "I agree" the first time the end of the text is on screen."""
+        if self.read_to_end or not self._text_shown:
+            return
+        body, text = self.query_one("#body", VerticalScroll), self.query_one("#consent-text", Markdown)
+        laid_out = text.region.height > 0 and body.virtual_size.height >= text.outer_size.height
+        if laid_out and body.max_scroll_y - body.scroll_y <= 1:  # the Markdown's bottom margin is one blank line
+            self.read_to_end = True
+            self.query_one("#agree", Button).disabled = False
+            hint = self.query_one("#consent-hint", Label)
+            hint.update(self.t("consent.hint", tab=self.key_display("tab"), enter=self.key_display("enter")))
+            hint.remove_class("-attention")
+
+    def action_scroll_text(self, how: str) -> None:
+        body = self.query_one("#body", VerticalScroll)
+        {"down": body.scroll_down, "up": body.scroll_up, "page_down": body.scroll_page_down,
+         "page_up": body.scroll_page_up, "home": body.scroll_home, "end": body.scroll_end}[how](animate=False)
 
     def action_choose(self) -> None:
         focused = self.focused
         if isinstance(focused, Button):
             focused.press()
-        else:  # on this screen's own hint line (a toast would linger over the next screen's buttons)
+        elif self.read_to_end:  # on this screen's own hint line (a toast would linger over the next screen's buttons)
             hint = self.query_one("#consent-hint", Label)
             hint.update(self.t("consent.enter_help", tab=self.key_display("tab"), enter=self.key_display("enter")))
             hint.add_class("-attention")

@@ -481,7 +481,8 @@ async def test_questionnaire_text_wraps_and_likert_anchors_stay_whole_at_80x24()
         assert LONG_QUESTIONNAIRE.instructions in shown  # wrapped, never cut at the right edge
         assert "I would follow the agent's recommendation even when I was unsure myself (statement 1)." in shown
         assert "Strongly disagree Strongly agree" in shown  # whole words, on one line above the points
-        assert "Tab: next item · sliders: ← → · numbers: ← → then Enter or Space · or click" in shown
+        assert ("type 1–7 to answer (or ← → and Enter) · sliders: ← → then Enter · the next item follows by "
+                "itself · or click") in shown
         footer = screen_lines(app)[-1]
         assert "Tab Next item" in footer
         focus_chain = [w.id for w in app.screen.focus_chain]

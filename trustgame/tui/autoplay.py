@@ -343,7 +343,7 @@ class Hands:
             raise AutoplayError(f"slider {slider.id!r} shows {slider.value}, meant {target}")
 
     async def pick_likert(self, radio_set: RadioSet, point: int) -> None:
-        """Choose ``point`` (1-based): click its radio button, or arrows to it and Enter."""
+        """Choose ``point`` (1-based): click its radio button, type its digit, or arrows to it and Enter."""
         buttons = list(radio_set.query(RadioButton))
         target = point - 1
         if not 0 <= target < len(buttons):
@@ -359,12 +359,17 @@ class Hands:
         else:
             if self.app.focused is not radio_set:
                 await self.tab_to(radio_set)
-            while highlighted() != target:
-                now = highlighted()
-                ahead = 1 if now is None else (target - now) % len(buttons)
-                key = "right" if ahead <= len(buttons) - ahead else "left"
-                await self.press_until_changed(key, highlighted, f"{key!r} to move the Likert highlight")
-            await self.press("enter", chosen, f"Enter to choose Likert point {point}")
+            if len(buttons) <= 9 and self.rng.random() < 0.5:  # its digit, as the page's hint says
+                await self.press(str(point), chosen, f"the digit {point} to choose Likert point {point}")
+            else:
+                while highlighted() != target:
+                    now = highlighted()
+                    ahead = 1 if now is None else (target - now) % len(buttons)
+                    key = "right" if ahead <= len(buttons) - ahead else "left"
+                    await self.press_until_changed(key, highlighted, f"{key!r} to move the Likert highlight")
+                await self.press("enter", chosen, f"Enter to choose Likert point {point}")
+            # a key that answers moves the focus on once the answer is recorded: a person sees it move
+            await self.until(lambda: self.app.focused is not radio_set, "the focus to move on to the next item")
         if radio_set.pressed_index != target:
             raise AutoplayError(f"Likert {radio_set.id!r} has point {radio_set.pressed_index + 1}, meant {point}")
 

@@ -3,6 +3,11 @@
 Continue stays disabled, with a line naming the unanswered items, until every item has a response.
 Each item's response time is the time from the page being shown to that item's *last* change, in
 seconds (the answer format is ``{item_id: (response, rt_s)}``).
+
+A keyboard is enough, with no Tab-hunting: a digit key answers the focused Likert item and moves to
+the next item; Enter chooses the highlighted Likert point (← →) or, on an answered slider, moves on;
+after the last item, focus goes to Continue (or to the first item still unanswered), where Enter
+submits. Tab and Shift+Tab still step through the items, and every item can be clicked.
 """
 
 from __future__ import annotations
@@ -39,21 +44,27 @@ def unanswered_message(t: UIText, missing: list[int]) -> str:
 def key_hint(t: UIText, items: tuple[QuestionItem, ...]) -> str:
     """How to answer this page's kinds of item with the keyboard (shown under the instructions).
 
-    A Likert point is only chosen with Enter/Space or a click: the ← → highlight alone is no answer,
-    which participants cannot guess.
+    A Likert point is chosen with its digit, with Enter/Space on the ← → highlight, or a click: the
+    highlight alone is no answer, which participants cannot guess.
     """
     kinds = {item.kind for item in items}
-    parts = [t("questionnaire.hint_tab", tab=t("keys.tab"))]
-    if "slider" in kinds:
-        parts.append(t("questionnaire.hint_slider"))
+    parts = []
     if "likert" in kinds:
-        parts.append(t("questionnaire.hint_likert", enter=t("keys.enter")))
-    parts.append(t("questionnaire.hint_click"))
+        points = max(item.points for item in items if item.kind == "likert")
+        parts.append(t("questionnaire.hint_likert", points=points, enter=t("keys.enter")))
+    if "slider" in kinds:
+        parts.append(t("questionnaire.hint_slider", enter=t("keys.enter")))
+    parts += [t("questionnaire.hint_next"), t("questionnaire.hint_click")]
     return t("questionnaire.hint_separator").join(parts)
 
 
 class QuestionnaireScreen(StepScreen):
     step: Questionnaire
+    BINDINGS = [
+        *(Binding(str(d), f"point({d})", show=False) for d in range(1, 10)),
+        # priority: it decides what Enter does wherever the focus is (a point, a slider, Continue)
+        Binding("enter", "enter", show=False, priority=True),
+    ]
 
     def key_bindings(self) -> list[Binding]:
         return [
@@ -68,6 +79,8 @@ class QuestionnaireScreen(StepScreen):
         self.responses: dict[str, int] = {}
         self.rts: dict[str, float] = {}
         self._item_of: dict[int, QuestionItem] = {}  # id(input widget) → item
+        self._inputs: list[Widget] = []  # each item's input widget (TrustSlider or RadioSet), in order
+        self._advance_from: Widget | None = None  # answered by key: move on once the answer is recorded
 
     def compose_body(self) -> ComposeResult:
         q = self.step
@@ -95,17 +108,57 @@ class QuestionnaireScreen(StepScreen):
             scale = RatingScale(item.left_label, item.right_label, step=item.step, slider_id=f"input-{k}",
                                 unanswered=self.t("rating.unanswered"))
             self._item_of[id(scale.slider)] = item
+            self._inputs.append(scale.slider)
             return scale
         if item.kind == "likert":
             likert = LikertScale(item.left_label, item.right_label, points=item.points, set_id=f"input-{k}")
             self._item_of[id(likert.radio_set)] = item
+            self._inputs.append(likert.radio_set)
             return likert
         raise ValueError(f"unknown questionnaire item kind {item.kind!r} ({item.item_id})")
 
     def on_mount(self) -> None:
         self._shown_at = time.monotonic()
-        first = self.query(".q-item TrustSlider, .q-item RadioSet").first()
-        first.focus()
+        if self._inputs:
+            self._inputs[0].focus(scroll_visible=False)  # the page opens at its top: title and instructions
+
+    # -- keyboard ----------------------------------------------------------------------------------
+    def action_point(self, point: int) -> None:
+        """A digit: answer the focused Likert item with that point, then go on to the next item."""
+        focused = self.focused
+        if (isinstance(focused, RadioSet) and isinstance(focused.parent, LikertScale)
+                and focused.parent.choose(point)):
+            self._advance(focused)
+
+    def action_enter(self) -> None:
+        focused = self.focused
+        if isinstance(focused, Button):
+            focused.press()
+        elif isinstance(focused, RadioSet):
+            focused.action_toggle_button()  # the highlighted point, as RadioSet's own Enter does
+            self._advance(focused)
+        elif isinstance(focused, TrustSlider) and focused.value is not None:
+            self._advance(focused)
+
+    def _advance(self, current: Widget) -> None:
+        """Move on from ``current`` once its answer is recorded (a new answer arrives as a Changed
+        message, after this key's handler): at once if it already has one, else from :meth:`_record`."""
+        item = self._item_of[id(current)]
+        if item.item_id in self.responses:
+            self._focus_after(current)
+        else:
+            self._advance_from = current
+
+    def _focus_after(self, current: Widget) -> None:
+        """Focus the item after ``current``; after the last one, Continue (or the first unanswered item)."""
+        self._advance_from = None
+        k = self._inputs.index(current)
+        if k + 1 < len(self._inputs):
+            self._inputs[k + 1].focus()
+        elif self.missing:
+            self._inputs[self.missing[0] - 1].focus()
+        else:
+            self.query_one("#continue", Button).focus()
 
     # -- recording ---------------------------------------------------------------------------------
     def _record(self, widget: Widget, value: int | None) -> None:
@@ -115,6 +168,8 @@ class QuestionnaireScreen(StepScreen):
         self.responses[item.item_id] = value
         self.rts[item.item_id] = time.monotonic() - self._shown_at
         self._update_status()
+        if widget is self._advance_from:  # answered with a digit or Enter: on to the next item
+            self._focus_after(widget)
 
     def on_trust_slider_changed(self, event: TrustSlider.Changed) -> None:
         self._record(event.slider, event.value)

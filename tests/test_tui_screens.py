@@ -477,7 +477,7 @@ async def test_questionnaire_text_wraps_and_likert_anchors_stay_whole_at_80x24()
     app = PreviewApp(LONG_QUESTIONNAIRE)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
-        shown = " ".join(" ".join(line.replace("│", " ").split()) for line in screen_lines(app))
+        shown = " ".join(" ".join(line.replace("│", " ").replace("┃", " ").split()) for line in screen_lines(app))
         assert LONG_QUESTIONNAIRE.instructions in shown  # wrapped, never cut at the right edge
         assert "I would follow the agent's recommendation even when I was unsure myself (statement 1)." in shown
         assert "Strongly disagree Strongly agree" in shown  # whole words, on one line above the points

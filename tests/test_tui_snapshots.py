@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from test_tui_screens import QUESTIONNAIRE, SITE, outcome
 from trustgame.study import steps
+from trustgame.study.config import UISettings
 from trustgame.tui.preview import PreviewApp
 
 SIZE = (100, 30)
@@ -52,3 +53,27 @@ def test_snapshot_pilot_stop_dialog_80x24(snap_compare) -> None:
 def test_snapshot_welcome_back_80x24(snap_compare) -> None:
     """A resumed session's first screen: where it goes on."""
     assert snap_compare(PreviewApp(steps.WelcomeBack("site", 2, 3, 14, 40)), terminal_size=(80, 24))
+
+
+def test_snapshot_site_high_contrast(snap_compare) -> None:
+    """[ui] theme = "high_contrast": white and yellow on black, no dimmed text."""
+    assert snap_compare(PreviewApp(SITE, ui=UISettings(theme="high_contrast")), terminal_size=SIZE)
+
+
+def test_snapshot_questionnaire_no_color(snap_compare, monkeypatch) -> None:
+    """NO_COLOR: greys only, and still the focused item (heavy frame) and the chosen point ([● 4],
+    reverse video) are plain to see."""
+    monkeypatch.setenv("NO_COLOR", "1")
+    assert snap_compare(PreviewApp(QUESTIONNAIRE), press=["4"], terminal_size=SIZE)
+
+
+def test_snapshot_site_160x45(snap_compare) -> None:
+    """A large terminal: the page is centred at a readable width, not hugging the left edge."""
+    assert snap_compare(PreviewApp(SITE), terminal_size=(160, 45))
+
+
+def test_snapshot_consent_160x45(snap_compare) -> None:
+    """The whole consent text fits: "I agree" is enabled at once, under a centred page."""
+    from trustgame.study.config import load_study
+
+    assert snap_compare(PreviewApp(steps.Consent(load_study().texts.consent)), terminal_size=(160, 45))

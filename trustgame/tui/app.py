@@ -48,6 +48,7 @@ from trustgame.tui.screens.dialogs import MIN_WIDTH, SAVE_AND_QUIT, WITHDRAW, Ju
 from trustgame.tui.screens.recording_failed import RecordingFailedScreen
 from trustgame.tui.terminal import TerminalClosed, TerminalContinued, TerminalDriver
 from trustgame.tui.textual_compat import message_clock
+from trustgame.tui.themes import CUSTOM_THEMES, TEXTUAL_THEMES
 from trustgame.tui.widgets.researcher_panel import PANEL_WIDTH
 
 PANEL_DOCK_WIDTH = MIN_WIDTH + PANEL_WIDTH
@@ -116,9 +117,18 @@ class TrustGameApp(App[None]):
     # -- start-up ----------------------------------------------------------------------------------
     def on_mount(self) -> None:
         self._install_signal_handlers()
+        self.show_look()
         self.title = self.mode.text("window.title")
         self.show_first_screen()
         self.check_terminal_size()
+
+    def show_look(self) -> None:
+        """Draw the game in the theme of the session's study (``[ui] theme``)."""
+        for theme in CUSTOM_THEMES:
+            if theme.name not in self.available_themes:
+                self.register_theme(theme)
+        self.theme = TEXTUAL_THEMES[self.mode.ui.theme]
+        self.set_class(self.mode.ui.theme == "high_contrast", "-high-contrast")  # app.tcss frames its buttons
 
     def show_first_screen(self) -> None:
         if self.protocol is None:
@@ -152,6 +162,7 @@ class TrustGameApp(App[None]):
             self._refuse_entry("entry.cannot_start", str(exc))
             return
         self.mode = self.mode.for_study(self.protocol.study)  # a resumed session's own text, not the file's
+        self.show_look()
         self.show_step(self.protocol.step)
 
     def _wrong_code(self) -> None:

@@ -25,7 +25,7 @@ from typing import Any
 from textual import events
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal
+from textual.containers import Horizontal, Vertical
 from textual.message import Message
 from textual.reactive import var
 from textual.screen import Screen
@@ -99,7 +99,8 @@ class StepScreen(Screen):
             yield Label(self.top_left(), id="top-left")
             yield Label(self.top_middle(), id="top-middle")
             yield Label(self.top_right(), id="top-right")
-        yield from self.compose_body()
+        with Vertical(id="page"):  # centred, at a readable width (app.tcss)
+            yield from self.compose_body()
         yield KeysFooter()
 
     def compose_body(self) -> ComposeResult:

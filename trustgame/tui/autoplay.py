@@ -48,6 +48,7 @@ from trustgame.study.simdriver import SimulatedDriver, participant_record
 from trustgame.study.step_kinds import SEQUENCE, replayed_events
 from trustgame.tui.app import TrustGameApp, make_app
 from trustgame.tui.screens import InstructionsScreen, StepScreen
+from trustgame.tui.screens.questionnaire import DIGIT_POINTS_MAX
 from trustgame.tui.textual_compat import button_shows_press, highlighted_radio, mouse_down_widget, mouse_event
 from trustgame.tui.widgets.trust_slider import TrustSlider, big_step
 
@@ -359,7 +360,7 @@ class Hands:
         else:
             if self.app.focused is not radio_set:
                 await self.tab_to(radio_set)
-            if len(buttons) <= 9 and self.rng.random() < 0.5:  # its digit, as the page's hint says
+            if len(buttons) <= DIGIT_POINTS_MAX and self.rng.random() < 0.5:  # its digit, as the page's hint says
                 await self.press(str(point), chosen, f"the digit {point} to choose Likert point {point}")
             else:
                 while highlighted() != target:

@@ -41,6 +41,10 @@ def unanswered_message(t: UIText, missing: list[int]) -> str:
     return t("questionnaire.missing_many", items=t("questionnaire.list_separator").join(nums[:-1]), last=nums[-1])
 
 
+DIGIT_POINTS_MAX = 9
+"""Digit keys answer Likert scales of up to 9 points (on 10 or 11, "1" could begin "10": arrows only)."""
+
+
 def key_hint(t: UIText, items: tuple[QuestionItem, ...]) -> str:
     """How to answer this page's kinds of item with the keyboard (shown under the instructions).
 
@@ -51,7 +55,10 @@ def key_hint(t: UIText, items: tuple[QuestionItem, ...]) -> str:
     parts = []
     if "likert" in kinds:
         points = max(item.points for item in items if item.kind == "likert")
-        parts.append(t("questionnaire.hint_likert", points=points, enter=t("keys.enter")))
+        if points <= DIGIT_POINTS_MAX:
+            parts.append(t("questionnaire.hint_likert", points=points, enter=t("keys.enter")))
+        else:
+            parts.append(t("questionnaire.hint_likert_arrows", enter=t("keys.enter")))
     if "slider" in kinds:
         parts.append(t("questionnaire.hint_slider", enter=t("keys.enter")))
     parts += [t("questionnaire.hint_next"), t("questionnaire.hint_click")]
@@ -127,7 +134,7 @@ class QuestionnaireScreen(StepScreen):
         """A digit: answer the focused Likert item with that point, then go on to the next item."""
         focused = self.focused
         if (isinstance(focused, RadioSet) and isinstance(focused.parent, LikertScale)
-                and focused.parent.choose(point)):
+                and focused.parent.points <= DIGIT_POINTS_MAX and focused.parent.choose(point)):
             self._advance(focused)
 
     def action_enter(self) -> None:

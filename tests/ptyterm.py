@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 ANSI = re.compile(rb"\x1b\[[0-9;?<>=!]*[ -/]*[@-~]|\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)|\x1bP[^\x1b]*\x1b\\|\x1b[()][0-9A-Za-z]|\x1b[=>78MDEc]")
 KEYS = {"tab": b"\t", "enter": b"\r", "right": b"\x1b[C", "left": b"\x1b[D", "ctrl+c": b"\x03", "ctrl+q": b"\x11",
-        "escape": b"\x1b", "ctrl+p": b"\x10", "ctrl+b": b"\x02", "ctrl+z": b"\x1a"}
+        "escape": b"\x1b", "ctrl+p": b"\x10", "ctrl+b": b"\x02", "ctrl+z": b"\x1a", "end": b"\x1b[F"}
 
 
 def _take_controlling_terminal() -> None:  # runs in the child, after setsid

@@ -24,7 +24,7 @@ from trustgame.remote.serve import app_command, is_loopback
 
 TRUSTGAME = Path(sys.executable).parent / "trustgame"
 ANSI = re.compile(rb"\x1b\[[0-9;?<>=!]*[ -/]*[@-~]|\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)|\x1b[()][0-9A-Za-z]|\x1b[=>78MDEc]")
-KEYS = {"enter": "\r", "right": "\x1b[C", "tab": "\t", "ctrl+c": "\x03", "escape": "\x1b"}
+KEYS = {"enter": "\r", "right": "\x1b[C", "tab": "\t", "ctrl+c": "\x03", "escape": "\x1b", "end": "\x1b[F"}
 
 
 def tiny_study(folder: Path) -> Path:
@@ -153,6 +153,8 @@ async def test_browser_session_is_recorded_and_a_closed_tab_resumes(server) -> N
             # one tab = one app process; a second tab is refused while --max-sessions 1 is in use
             async with http.get(url) as second:
                 assert second.status == 503
+            await tab.press("end")  # "I agree" waits for the end of the consent text to be on screen
+            await tab.expect("goes to the buttons")
             await tab.press("tab", "enter")
             await tab.expect("Page 1 of 4")
             await tab.press("right", "right", "right", "right")

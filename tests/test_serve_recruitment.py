@@ -89,6 +89,8 @@ async def test_a_prolific_link_plays_resumes_withdraws_with_its_code_and_is_refu
                     "PROLIFIC_PID": PID, "STUDY_ID": "st-1", "SESSION_ID": "se-9"}}  # utm_source not kept
                 kinds = [json.loads(x)["kind"] for x in (info_path.parent / "events.jsonl").read_text().splitlines()]
                 assert "consent" not in kinds  # the session started before the consent screen
+                await tab.press("end")  # "I agree" waits for the end of the consent text
+                await tab.expect("goes to the buttons")
                 await tab.press("tab", "enter")
                 await tab.expect("Page 1 of 4")
             # the tab closed: the same link resumes the same session

@@ -195,6 +195,8 @@ def play_to_second_site(c: PtyClient, on_consent: bool = False) -> None:
     """Consent, instructions, practice, preference, initial trust, then site 1 of mission 1 by keyboard."""
     if not on_consent:
         c.expect("Consent to take part")
+    c.press("end")  # "I agree" waits for the end of the consent text to be on screen
+    c.expect("goes to the buttons")
     c.press("tab", "enter")
     c.expect("Page 1 of 4")
     c.press("right", "right", "right", "right")
@@ -230,7 +232,8 @@ def test_login_starts_the_locked_game(participant) -> None:
     c.press("ctrl+c")
     c.expect("Do you want to stop and withdraw?")
     assert "researcher panel" not in c.text.lower() and "Search for commands" not in c.text
-    c.press("escape")
+    c.press("escape", "end")  # "I agree" waits for the end of the consent text
+    c.expect("goes to the buttons")
     c.press("tab", "enter")
     c.expect("Page 1 of 4")
     assert c.proc.poll() is None  # still connected, still in the game

@@ -147,6 +147,8 @@ def test_a_read_only_remount_mid_session_exits_2_with_the_message_from_the_cli(t
     try:
         term.expect("Consent to take part")
         flag.touch()
+        term.press("end")  # "I agree" waits for the end of the consent text to be on screen
+        term.expect("goes to the buttons")
         term.press("tab", "enter")
         term.expect("Please call the researcher")
         assert term.proc.poll() is None  # locked: it waits for the researcher

@@ -30,6 +30,8 @@ async def play_step(pilot, app) -> None:
     screen = app.screen
     step = app.protocol.step
     if isinstance(step, steps.Consent):
+        await pilot.press("end")  # "I agree" waits for the end of the consent text to be on screen
+        await pilot.pause()
         screen.query_one("#agree", Button).focus()
         await pilot.press("enter")
     elif isinstance(step, steps.Instructions):

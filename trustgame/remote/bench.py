@@ -92,8 +92,9 @@ async def _open_tab(http, port: int, n: int) -> _Tab:
     tab = _Tab(ws)
     await tab.expect("participant ID", 0, timeout=120)
     await tab.key(f"bench{n:03d}\r", "Consent to take part")
-    mark = len(tab.raw)
     await asyncio.sleep(0.5)
+    await tab.key("\x1b[F", "goes to the buttons")  # End: "I agree" waits for the end of the consent text
+    mark = len(tab.raw)
     await tab.ws.send_str(json.dumps(["stdin", "\t"]))  # focus "I agree" (the first button)
     for attempt in range(4):  # then Enter presses it; on a busy machine an early one can be lost: again
         await asyncio.sleep(0.5)

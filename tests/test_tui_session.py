@@ -30,9 +30,13 @@ async def play_step(pilot, app) -> None:
     screen = app.screen
     step = app.protocol.step
     if isinstance(step, steps.Consent):
+        agree = screen.query_one("#agree", Button)
         await pilot.press("end")  # "I agree" waits for the end of the consent text to be on screen
-        await pilot.pause()
-        screen.query_one("#agree", Button).focus()
+        for _ in range(500):  # on the app's state, not a fixed pause a loaded machine overruns
+            if not agree.disabled:
+                break
+            await pilot.pause(0.01)
+        agree.focus()
         await pilot.press("enter")
     elif isinstance(step, steps.Instructions):
         await pilot.press(*["right"] * len(step.pages))

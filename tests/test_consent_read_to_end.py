@@ -77,3 +77,20 @@ async def test_the_mouse_wheel_reads_to_the_end_too() -> None:
             body.post_message(mouse_event(events.MouseScrollDown, body.region.x + 2, body.region.y + 2))
             await pilot.pause()
         assert not agree.disabled
+
+
+async def test_tab_and_enter_arriving_together_agree() -> None:
+    """Keys that arrive in one read (a paste, a fast typist over SSH) are handled in their order: Enter
+    is a priority binding, and so is Tab, or Enter would run first and find the text focused."""
+    app = PreviewApp(steps.Consent("# Consent\nshort"))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        await pilot.pause()
+        assert not app.screen.query_one("#agree", Button).disabled
+        for key, character in (("tab", "\t"), ("enter", "\r")):
+            key_event = events.Key(key, character)
+            key_event.set_sender(app)
+            app.post_message(key_event)
+        await pilot.pause()
+        await pilot.pause()
+        assert app.answers == [True]

@@ -28,7 +28,10 @@ class ConsentScreen(StepScreen):
     TITLE_KEY = "top.consent"
     step: Consent
     BINDINGS = [
-        Binding("shift+tab", "app.focus_previous", show=False),
+        # priority, like Enter's: a priority binding runs as the key arrives while other keys go to the
+        # focused widget first, so Tab then Enter arriving together (a paste) would otherwise be handled
+        # Enter first
+        Binding("shift+tab", "app.focus_previous", show=False, priority=True),
         Binding("up", "scroll_text('up')", show=False),
         Binding("pageup", "scroll_text('page_up')", show=False),
         Binding("pagedown", "scroll_text('page_down')", show=False),
@@ -44,7 +47,8 @@ class ConsentScreen(StepScreen):
     def key_bindings(self) -> list[Binding]:
         return [
             Binding("down", "scroll_text('down')", self.t("consent.key_scroll"), key_display="↑↓"),
-            Binding("tab", "app.focus_next", self.t("consent.key_next"), key_display=self.key_display("tab")),
+            Binding("tab", "app.focus_next", self.t("consent.key_next"), key_display=self.key_display("tab"),
+                    priority=True),
             # priority: the footer keeps showing it while a button (whose own Enter is hidden) has focus
             Binding("enter", "choose", self.t("consent.key_choose"), key_display=self.key_display("enter"),
                     priority=True),

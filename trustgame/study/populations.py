@@ -257,15 +257,21 @@ def default_population_path() -> Path:
     return assets_dir() / "populations" / "default.toml"
 
 
-def with_values(pf: PopulationFile, values: Mapping[str, float]) -> Population:
-    """The population with some parameters (by key path) set to new values: what calibration evaluates."""
-    raw = json.loads(json.dumps(pf.raw))
+def _raw_with_values(pf: PopulationFile, values: Mapping[str, float]) -> dict[str, Any]:
+    """A deep copy of ``pf``'s parsed file with each parameter (by dotted key path) set to a new value."""
+    raw: dict[str, Any] = json.loads(json.dumps(pf.raw))
     for key, v in values.items():
         node = raw
         *parents, leaf = key.split(".")
         for k in parents:
             node = node[k]
         node[leaf]["value"] = float(v)
+    return raw
+
+
+def with_values(pf: PopulationFile, values: Mapping[str, float]) -> Population:
+    """The population with some parameters (by key path) set to new values: what calibration evaluates."""
+    raw = _raw_with_values(pf, values)
     parsed, c = parse_population(raw, pf.path)
     if parsed is None:
         raise StudyError(c.problems, pf.path)
@@ -341,13 +347,7 @@ def write_population(pf: PopulationFile, values: Mapping[str, float], calibratio
     """Write ``pf`` with new parameter values and a ``[calibration]`` table to ``path`` (a new file, or
     one replaced atomically); the comment lines heading ``pf``'s file are kept and the trust fits are
     referred to where they are."""
-    raw = json.loads(json.dumps(pf.raw))
-    for key, v in values.items():
-        node = raw
-        *parents, leaf = key.split(".")
-        for k in parents:
-            node = node[k]
-        node[leaf]["value"] = float(v)
+    raw = _raw_with_values(pf, values)
     raw["calibration"] = dict(calibration)
     target = Path(path)
     fits = (pf.path.parent / pf.trust_fits_file).resolve()

@@ -22,6 +22,7 @@ from typing import Any
 
 from trustgame.engine.config import RATING_MAX
 from trustgame.engine.population import ItemScale, Population, QuestionnaireModel, WeightDistribution
+from trustgame.study.overrides import toml_value
 from trustgame.study.validation import Checker, StudyError, join, read_toml
 
 _TOP_KEYS = ("population", "health_weight", "rationality", "trust_dynamics", "ratings", "questionnaires",
@@ -303,22 +304,6 @@ def study_instruments(study: Any) -> list[tuple[str, list[ItemScale]]]:
     return [(q.id, [item_scale(i) for i in q.scored_items]) for q in study.questionnaires]
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
 def _is_section(v: Any) -> bool:
     """A sub-table written as its own ``[section]`` (a parameter ``{ value, … }`` stays inline)."""
     return isinstance(v, dict) and "value" not in v
@@ -332,7 +317,7 @@ def dump_toml(data: Mapping[str, Any], header: str = "") -> str:
         out.append(f"\n[{path}]\n")
         for k, v in table.items():
             if not _is_section(v):
-                out.append(f"{k} = {_toml_value(v)}\n")
+                out.append(f"{k} = {toml_value(v)}\n")
         for k, v in table.items():
             if _is_section(v):
                 section(f"{path}.{k}", v)

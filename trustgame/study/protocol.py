@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import datetime
+import functools
 import logging
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -224,10 +225,11 @@ class Protocol:
     def finished(self) -> bool:
         return isinstance(self._step, steps.End)
 
-    @property
+    @functools.cached_property
     def _measures_interruptions(self) -> bool:
         """Whether the session's rows record interrupted seconds (a session recorded before they were
-        measured keeps its header: its rows have no such column)."""
+        measured keeps its header: its rows have no such column). Fixed for the session: read once, not
+        on every answer."""
         version = self.recorder.info.get("schema_version")
         return "decision_interrupted_s" in schema.csv_columns(schema.TRIALS_FILE, version)
 

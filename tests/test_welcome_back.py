@@ -31,7 +31,7 @@ def events(folder: Path, kind: str | None = None) -> list[dict]:
 
 def answer_until(proto: Protocol, key: tuple) -> None:
     """Answer the steps before the one with ``key`` (the Protocol's plan position)."""
-    while proto._at_step() != list(key):
+    while proto._course.at_step() != list(key):
         proto.answer(answer(proto.step))
 
 
@@ -86,7 +86,7 @@ def test_the_notice_names_the_place_of_the_step_it_resumes_at(tmp_path, key, pla
     resumed = Protocol.start(study, tmp_path, "W2", "sim")
     assert resumed.step == steps.WelcomeBack(place=place, mission=mission, n_missions=3, site=site, n_sites=3)
     resumed.answer(None)
-    assert resumed._at_step() == list(key)
+    assert resumed._course.at_step() == list(key)
     resumed.close()
 
 

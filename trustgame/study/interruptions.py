@@ -17,9 +17,14 @@ open when the step is answered goes on into the next step's window.
 
 from __future__ import annotations
 
-from collections.abc import Collection, Sequence
+import datetime
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from typing import Any
+
+from trustgame.study import schema
+from trustgame.study.session_state import SessionState
+from trustgame.study.timestamps import format_utc, utc_now
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,103 @@ class Interruptions:
         self.window_start, self._covered_s = t, 0.0
         if self._since is not None:
             self._since = t
+
+
+class ResponseWindow:
+    """The clock of the step on screen: when it was shown, when an answer to it was given, which
+    interruptions covered it, and the mission clock they stop.
+
+    The Protocol owns one and opens it anew whenever a step is shown (:meth:`reopen`). It lives apart so
+    that the Protocol only orchestrates, and it writes nothing: :meth:`end` returns the ``interruption``
+    event's fields and the Protocol logs them, so every write stays inside its one recording guard."""
+
+    def __init__(self, clock: Callable[[], float], state: SessionState, *, measured: bool) -> None:
+        self._clock = clock
+        self._state = state
+        self.measured = measured
+        """Whether the session's rows record interrupted seconds (:func:`measured_in`)."""
+        self.shown_at = clock()
+        self._gaps = Interruptions(self.shown_at)
+        self._held = False  # an interruption stopped the mission clock, which was running
+
+    @property
+    def causes(self) -> tuple[str, ...]:
+        """The causes of the interruptions under way."""
+        return tuple(self._gaps.open)
+
+    def answered(self, age_s: float) -> float:
+        """The clock time of an answer given ``age_s`` before now, never before the step was shown."""
+        return self._at(age_s, self.shown_at)
+
+    def covered(self, t: float) -> float:
+        """Seconds of the window up to clock time ``t`` that were interrupted."""
+        return self._gaps.covered(t)
+
+    def begin(self, cause: str, age_s: float, step: Sequence[Any]) -> None:
+        """``cause`` took ``step`` away ``age_s`` ago: the mission clock stops, unless something already had."""
+        now = self._clock()
+        t = self._at(age_s, float("-inf"), now)
+        if self._gaps.begin(Opened(cause, t, self._utc_at(t, now), tuple(step))):
+            self.hold(max(t, self.shown_at))
+
+    def end(self, cause: str, age_s: float, step: Sequence[Any]) -> dict[str, Any] | None:
+        """``cause`` is over (``step`` is on screen now): the ``interruption`` event's fields, None if it
+        was not open. The mission clock runs again once nothing is open."""
+        opened = self._gaps.open.get(cause)
+        if opened is None:
+            return None
+        now = self._clock()
+        t = self._at(age_s, opened.start, now)
+        if self._gaps.end(cause, t)[1]:
+            self.release(t)
+        return {"cause": cause, "start_utc": opened.start_utc, "end_utc": self._utc_at(t, now),
+                "duration_s": t - opened.start, "step": list(opened.step),
+                **({"end_step": list(step)} if list(step) != list(opened.step) else {})}
+
+    def reopen(self, hold_from: float | None = None) -> None:
+        """The next step is shown now. An interruption still open goes on over it, so its mission clock
+        stands still too, from ``hold_from`` (the answer's time) or now."""
+        self.shown_at = self._clock()
+        self._gaps.new_window(self.shown_at)
+        if self._gaps.active:
+            self.hold(self.shown_at if hold_from is None else hold_from)
+
+    def hold(self, t: float) -> None:
+        """Stop the mission clock at ``t`` if it is running (:meth:`release` starts it again)."""
+        ms = self._state.mission
+        if ms is not None and ms.clock.running:
+            ms.clock.pause(at=t)
+            self._held = True
+
+    def release(self, t: float) -> None:
+        """Start the mission clock again at ``t`` if an interruption stopped it."""
+        ms = self._state.mission
+        if self._held and ms is not None:
+            ms.clock.start(at=t)
+        self._held = False
+
+    def _at(self, age_s: float, earliest: float, now: float | None = None) -> float:
+        """The clock time ``age_s`` before ``now``, never before ``earliest``."""
+        now = self._clock() if now is None else now
+        return max(now - max(0.0, float(age_s)), earliest)
+
+    @staticmethod
+    def _utc_at(t: float, now: float) -> str:
+        """The wall-clock time of clock time ``t`` (``now`` is the clock's reading at this moment)."""
+        return format_utc(utc_now() - datetime.timedelta(seconds=max(0.0, now - t)))
+
+
+def check_cause(cause: str) -> str:
+    """``cause`` if it is a known interruption cause (``schema.INTERRUPTION_CAUSES``), else ``ValueError``."""
+    if cause not in schema.INTERRUPTION_CAUSES:
+        raise ValueError(f"unknown interruption {cause!r} (one of {', '.join(schema.INTERRUPTION_CAUSES)})")
+    return cause
+
+
+def measured_in(schema_version: Any) -> bool:
+    """Whether a session of ``schema_version`` records interrupted seconds (one recorded before they were
+    measured keeps its header: its rows have no such column)."""
+    return "decision_interrupted_s" in schema.csv_columns(schema.TRIALS_FILE, schema_version)
 
 
 def left_at(events: Sequence[dict[str, Any]], answer_kinds: Collection[str]) -> str | None:

@@ -11,11 +11,14 @@ Only pilot sessions jump.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-from trustgame.study.schema import JUMP_EVENT
+from trustgame.study.course import Course
+from trustgame.study.schema import EVENTS_FILE, JUMP_EVENT
+from trustgame.study.session_state import SessionState
 from trustgame.study.step_kinds import Planned, Scope
 
 NEXT_SITE = "next_site"
@@ -25,7 +28,7 @@ TARGETS = (NEXT_SITE, MISSION_END, MISSION)
 """What a jump goes to (the ``target`` of a ``jump`` event)."""
 
 JUMP_RUN_MODES = ("pilot",)
-__all__ = ["JUMP_EVENT", "JUMP_RUN_MODES", "TARGETS", "Jump", "mission_of", "plan_jump"]
+__all__ = ["JUMP_EVENT", "JUMP_RUN_MODES", "TARGETS", "Jump", "Jumps", "mission_of", "plan_jump"]
 
 
 @dataclass(frozen=True)
@@ -100,3 +103,62 @@ def plan_jump(plan: Sequence[Planned], pos: int, target: str, mission: int | Non
     ends = tuple(dict.fromkeys(int(p.key[1]) for p in skipped if p.kind.scope is Scope.MISSION_END))
     return Jump(target, mission if target == MISSION else None, to, plan[to].key if to < len(plan) else ("end",),
                 sites, tuple(dict.fromkeys(m for m, _ in sites)), ends)
+
+
+class Jumps:
+    """The jumps one session can make from where it is (its :class:`~trustgame.study.course.Course`).
+
+    The Protocol owns one and asks it whether and where a jump lands; it logs the jump and enters the
+    step it lands at itself, so that jumping and answering go through the same recording."""
+
+    def __init__(self, course: Course, n_missions: int, run_mode: str, session_dir: Path) -> None:
+        self._course = course
+        self._n_missions = n_missions
+        self._run_mode = run_mode
+        self._events = session_dir / EVENTS_FILE
+
+    def refusal(self, *, over: bool) -> str | None:
+        """Why no jump can be made now (``over``: the session has ended), or None."""
+        if self._run_mode not in JUMP_RUN_MODES:
+            return f"jumps are for pilot sessions only (this is a {self._run_mode} session)"
+        if over:
+            return "the session is over: nowhere to jump"
+        return "the resume notice comes first: answer it, then jump" if self._course.notices else None
+
+    def plan(self, target: str, mission: int | None = None) -> Jump:
+        """The jump from the planned step (:func:`plan_jump`); ``ValueError`` saying why it can't be made."""
+        return plan_jump(self._course.plan, self._course.pos, target, mission, self._n_missions)
+
+    def problem(self, target: str, mission: int | None = None) -> str | None:
+        """Why the jump to ``target`` can't be made from the planned step, or None."""
+        try:
+            self.plan(target, mission)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    def replayed(self, event: Mapping[str, Any]) -> Jump:
+        """A logged ``jump`` event planned again: it must land where the plan says (else ``ValueError``:
+        the log does not fit the study)."""
+        where = f"{self._events}: event seq {event.get('seq')} jumps"
+        try:
+            j = plan_jump(self._course.plan, self._course.pos, str(event.get("target")), event.get("mission"),
+                          self._n_missions)
+        except ValueError as exc:
+            raise ValueError(f"{where} from {event['key']}: {exc}") from None
+        if list(j.to_key) != event.get("to"):
+            raise ValueError(f"{where} to {event.get('to')}, but the study's plan lands at {list(j.to_key)}")
+        return j
+
+    def leave(self, state: SessionState, j: Jump) -> None:
+        """Move to where ``j`` lands: the mission under way stops, cut if ``j`` skipped one of its sites."""
+        ms = state.mission
+        if ms is not None:
+            ms.clock.pause()
+            ms.cut = ms.cut or ms.position in j.cut_missions
+        self._course.pos = j.to
+
+    @property
+    def mission_now(self) -> int:
+        """The mission the current step belongs to (:func:`mission_of`)."""
+        return mission_of(self._course.plan, self._course.pos)

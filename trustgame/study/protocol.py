@@ -3,17 +3,12 @@
 A driver (the Textual app, the headless bot, the fast simulator) reads ``protocol.step`` (a view-model
 from ``steps.py``), shows it and calls ``protocol.answer(value)``. What each step shows, accepts and
 records is its step kind's business (``step_kinds.py``, which says how to add one); what the session has
-accumulated is in ``session_state.py``. The Protocol walks the plan, measures response times on a
-monotonic clock and records through the ``SessionRecorder``: every answer is an event in
-``events.jsonl``, written first (the log is the source of truth), then the kind's rows, each fsynced
-before the next step exists. Resuming replays the logged answers through the same kinds with recording
-off, so the agent, the missions and every later row are exactly what an uninterrupted run would give
-(times included: a row records when its answer was logged). Before it writes anything, a resume checks
-that every CSV holds exactly the rows the log implies, in order (``integrity.agreement``): it repairs
-only what the log proves — a torn last line, rows missing at the end of a CSV (a crash between the log
-and the rows) — and refuses anything else (``integrity.SessionDisagrees``, naming the file and the
-first bad line). A session whose log holds every answer is completed (a crash between the last answer
-and ``status = completed``); one whose files disagree never is.
+accumulated is in ``session_state.py``. The Protocol walks the plan and records through the
+``SessionRecorder``: every answer is an event in ``events.jsonl``, written first (the log is the source
+of truth), then the kind's rows, each fsynced before the next step exists. It owns the collaborators
+that keep the rest: the response window's clock and its interruptions (``interruptions.py``), pilot
+jumps (``jumps.py``), terminal sizes (``terminal.py``); rebuilding a session from its log and what a
+resume checks and repairs first are in ``resume.py``.
 
 **Recording failures** are handled in one place, :meth:`Protocol._recording`: a ``StorageError`` (disk
 full, read-only remount …; it is an ``OSError``) while answering, withdrawing or suspending leaves the
@@ -25,25 +20,23 @@ stays consistent and resumable. The error propagates: the driver decides what th
 from __future__ import annotations
 
 import contextlib
-import dataclasses
-import datetime
-import functools
 import logging
 import time
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from trustgame import __version__
 from trustgame.engine import generate_mission
-from trustgame.study import assignment, environment, integrity, jumps, participants, schema, step_kinds, steps
+from trustgame.study import assignment, environment, integrity, interruptions, jumps, participants, schema, steps
+from trustgame.study import step_kinds
 from trustgame.study.config import StudyConfig
-from trustgame.study.interruptions import Interruptions, Opened, left_at
-from trustgame.study.reader import SessionInfo, read_event_log, read_table
+from trustgame.study.course import Course
 from trustgame.study.recorder import SessionRecorder
+from trustgame.study.resume import ReplayLog, repair
 from trustgame.study.session_state import SessionState
-from trustgame.study.storage import StorageError, repair_torn_tail
-from trustgame.study.timestamps import format_utc as _utc, utc_now
+from trustgame.study.storage import StorageError
+from trustgame.study.terminal import TerminalSizes
+from trustgame.study.timestamps import format_utc as _utc
 
 log = logging.getLogger(__name__)
 
@@ -58,23 +51,18 @@ class Protocol:
         self._lock = lock
         self._clock = clock
         self._kinds = step_kinds.SEQUENCE
-        self._plan = step_kinds.plan(study, self._kinds)
-        self._pos = 0
-        self._interludes: list[step_kinds.Planned] = []  # on-resume steps still to show
-        self._resumed: tuple[steps.Step, bool] | None = None  # the resumed step and whether its clock ran
+        self._course = Course(step_kinds.plan(study, self._kinds))
         self._state = SessionState(study, recorder, clock)
-        self._shown_at = clock()
-        self._terminal_size: list[int] | None = None  # as this process last showed the session
-        self._gaps = Interruptions(self._shown_at)
-        self._clock_held = False  # an interruption stopped the mission clock, which was running
+        self._window = interruptions.ResponseWindow(
+            clock, self._state, measured=interruptions.measured_in(recorder.info.get("schema_version")))
+        self._jumps = jumps.Jumps(self._course, study.missions, recorder.run_mode, recorder.path)
+        self._terminal = TerminalSizes(recorder)
         self._broken = ""
         self.notice = lock.notice if lock is not None and lock.notice else ""
         self.order_index = self._state.order_index
         self.strategy_order = self._state.strategy_order
         self._step: steps.Step
-        self._events: tuple[dict[str, Any], ...] = ()  # the log a resume replayed, and its answers
-        self._answers: tuple[dict[str, Any], ...] = ()
-        self._shown_log: dict[tuple[Any, ...], dict[str, Any]] = {}
+        self._log: ReplayLog | None = None  # the log a rebuild replays
         self.diverged: integrity.Problem | None = None
         """After :meth:`rebuild`: the first logged step this version's engine does not reproduce, or None."""
         if not resuming:  # a resume enters the first step while replaying
@@ -132,24 +120,16 @@ class Protocol:
         recorder = SessionRecorder.open(Path(session_dir))
         study = StudyConfig.from_dict(recorder.info["config"])
         proto = cls(study, recorder, lock, clock=clock, resuming=True)
-        proto._events = read_event_log(recorder.path).events
-        answer_kinds = step_kinds.replayed_events(proto._kinds) | {jumps.JUMP_EVENT}
-        proto._answers = tuple(e for e in proto._events if e.get("kind") in answer_kinds and "key" in e)
-        proto._shown_log = {(e.get("kind"), *e["key"]): e for e in reversed(proto._events)
-                            if isinstance(e.get("key"), list)}  # the first showing of each step
+        proto._log = log = ReplayLog.read(recorder, step_kinds.replayed_events(proto._kinds) | {jumps.JUMP_EVENT})
         with proto._state.replay():
             proto._step = proto._enter()
-            for event in proto._answers:
-                expected = list(proto._plan[proto._pos].key) if proto._pos < len(proto._plan) else None
-                if event["key"] != expected:
-                    raise ValueError(f"{recorder.path / schema.EVENTS_FILE}: event seq {event.get('seq')} answers "
-                                     f"{event['key']} where the study's next step is {expected or 'none'}")
+            for event in log.answers:
+                log.check_next(event, proto._course.planned())
                 if event.get("kind") == jumps.JUMP_EVENT:
-                    proto._replay_jump(event)
-                    continue
-                proto._shown_at = clock() - float(event.get("rt_s") or 0.0)
-                proto._apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"), event.get("utc"),
-                             event.get("interrupted_s"))
+                    proto._land(proto._jumps.replayed(event))
+                else:
+                    proto._apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"), event.get("utc"),
+                                 event.get("interrupted_s"))
         return proto
 
     @property
@@ -159,46 +139,30 @@ class Protocol:
 
     @classmethod
     def _resume(cls, session_dir: Path, lock: participants.ParticipantLock, clock: Callable[[], float]) -> Protocol:
-        """Rebuild from the log, check that every CSV agrees with it (``SessionDisagrees`` otherwise, with
-        nothing written), repair what a crash left (torn last lines, rows the log implies at the end of
-        a CSV), then continue — or complete the session when the log holds every answer."""
+        """Rebuild from the log, check and repair the files (``resume.repair``: ``SessionDisagrees``, with
+        nothing written, where they disagree with it), then continue — or complete the session when the
+        log holds every answer."""
         proto = cls.rebuild(session_dir, lock=lock, clock=clock)
-        recorder, study, events = proto.recorder, proto.study, proto._events
-        if proto.diverged is not None:  # carrying on would give the participant another agent
-            raise integrity.SessionDisagrees(session_dir, [dataclasses.replace(
-                proto.diverged, message=f"{proto.diverged.message}, so this version can't resume it exactly")])
-        info = SessionInfo.from_dict(Path(session_dir), recorder.info)
-        tables = {name: read_table(session_dir, name) for name in schema.CSV_FILES}
-        checked = {name: integrity.check_csv(session_dir / name, table, info, study, proto.derived_rows[name])
-                   for name, table in tables.items()}
-        bad = [p for found in checked.values() for p in found.problems if not p.repairable and not p.note]
-        if bad:
-            raise integrity.SessionDisagrees(session_dir, bad)
-        repaired = {}
-        for name, table in tables.items():
-            if table.torn_tail:
-                repair_torn_tail(session_dir / name)
-            if checked[name].missing:
-                recorder.append_rows(name, list(checked[name].missing))
-                repaired[name] = len(checked[name].missing)
-        current = proto._plan[proto._pos] if proto._pos < len(proto._plan) else None
-        if current is not None and current.kind.shown_event is not None and not any(
-                e.get("kind") == current.kind.shown_event and e.get("key") == list(current.key) for e in events):
+        recorder, study, log = proto.recorder, proto.study, proto._log
+        assert log is not None  # rebuild read it
+        repaired = repair(session_dir, recorder, study, proto.derived_rows, proto.diverged)
+        current = proto._course.planned()
+        if current is not None and not log.was_shown(current):
             proto._log_shown(current)  # the step was built during replay, so it was not logged yet
-        proto._shown_at = clock()
-        proto.recorder.append_event("resume", at_step=proto._at_step(), replayed=len(proto._answers),
+        proto._window.reopen()
+        proto.recorder.append_event("resume", at_step=proto._course.at_step(), replayed=len(log.answers),
                                     **({"repaired_rows": repaired} if repaired else {}),
                                     environment=environment.detect())
         lagging = {k: v for k, v in proto._state.session_updates.items() if recorder.info.get(k) != v}
         if proto.finished:  # the log holds every answer: finish what a kill interrupted (issue 10.2)
-            proto._complete(next((e for e in events if e.get("kind") == "end"), None), **lagging)
+            proto._complete(log.end, **lagging)
         elif lagging:
             recorder.update_session(**lagging)
-        proto._interludes = [] if proto.finished else step_kinds.on_resume(study, proto._kinds)
-        if proto._interludes:  # shown first, with the mission clock paused
+        notices = [] if proto.finished else step_kinds.on_resume(study, proto._kinds)
+        if notices:  # shown first, with the mission clock paused
             ms, proto._state.resumed_at = proto._state.mission, current.key if current else None
-            proto._state.left_utc = left_at(events, {k.event for k in proto._kinds})
-            proto._resumed = (proto._step, ms is not None and ms.clock.running)
+            proto._state.left_utc = interruptions.left_at(log.events, {k.event for k in proto._kinds})
+            proto._course.show_first(notices, proto._step, ms is not None and ms.clock.running)
             if ms is not None:
                 ms.clock.pause()
             proto._step = proto._enter()
@@ -225,18 +189,10 @@ class Protocol:
     def finished(self) -> bool:
         return isinstance(self._step, steps.End)
 
-    @functools.cached_property
-    def _measures_interruptions(self) -> bool:
-        """Whether the session's rows record interrupted seconds (a session recorded before they were
-        measured keeps its header: its rows have no such column). Fixed for the session: read once, not
-        on every answer."""
-        version = self.recorder.info.get("schema_version")
-        return "decision_interrupted_s" in schema.csv_columns(schema.TRIALS_FILE, version)
-
     @property
     def progress(self) -> tuple[int, int]:
         """(answered steps, total steps)."""
-        return self._pos, len(self._plan)
+        return self._course.pos, len(self._course.plan)
 
     def answer(self, value: Any, *, age_s: float = 0.0) -> steps.Step:
         """Record the answer to the current step and advance. ``ValueError`` if it is not valid for it;
@@ -247,116 +203,72 @@ class Protocol:
         not when its handler ran; it never reaches back before the step was shown."""
         if self.finished:
             raise ValueError("the session is over: no step to answer")
-        at = self._at(age_s, self._shown_at)
-        self._apply(value, at - self._shown_at, None, at=at)
+        at = self._window.answered(age_s)
+        self._apply(value, at - self._window.shown_at, None, at=at)
         return self._step
 
     def terminal_resized(self, width: int, height: int) -> None:
         """The session is shown on a terminal of ``width`` × ``height`` characters (the driver says so
-        when it starts and at every change): the first size it is ever shown at goes into
-        ``session.json`` (``environment.terminal_size``), every later one — a resize, or a resumed
-        process's terminal — is a ``resize`` event. ``StorageError`` if it could not be recorded."""
-        size = [int(width), int(height)]
-        if size == self._terminal_size or self.finished or self._broken:
-            return
-        first, self._terminal_size = self._terminal_size is None, size
-        env = self.recorder.info.get("environment")
-        with self._recording():
-            if first and isinstance(env, dict) and env.get("terminal_size") is None:
-                self.recorder.update_session(environment={**env, "terminal_size": size})
-            else:
-                self.recorder.append_event("resize", width=size[0], height=size[1])
+        when it starts and at every change): recorded as ``terminal.py`` says. ``StorageError`` if it
+        could not be."""
+        if not self.finished and not self._broken:
+            with self._recording():
+                self._terminal.shown(width, height)
 
+    # -- pilot jumps ----------------------------------------------------------------------------------
     def jump(self, target: str, mission: int | None = None) -> steps.Step:
         """Pilot sessions: skip ahead to ``target`` (``jumps.NEXT_SITE``, ``MISSION_END``, or ``MISSION``
         with ``mission``), logged as a ``jump`` event; what it skips is never recorded as played
         (``trustgame.study.jumps``). ``ValueError`` saying why it can't jump there; ``StorageError`` as
         for :meth:`answer`."""
-        if self.run_mode not in jumps.JUMP_RUN_MODES:
-            raise ValueError(f"jumps are for pilot sessions only (this is a {self.run_mode} session)")
-        if self.finished:
-            raise ValueError("the session is over: nowhere to jump")
-        if self._interludes:
-            raise ValueError("the resume notice comes first: answer it, then jump")
+        refusal = self._jumps.refusal(over=self.finished)
+        if refusal is not None:
+            raise ValueError(refusal)
         with self._recording():
-            j = jumps.plan_jump(self._plan, self._pos, target, mission, self.study.missions)
-            self._state.log(jumps.JUMP_EVENT, key=list(self._plan[self._pos].key), **j.fields())
+            j = self._jumps.plan(target, mission)
+            self._state.log(jumps.JUMP_EVENT, key=self._course.at_step(), **j.fields())
             self._land(j)
-            self._shown_at = self._clock()
-            self._gaps.new_window(self._shown_at)
-            if self._gaps.active:
-                self._hold_clock(self._shown_at)
+            self._window.reopen()
         return self._step
 
     def jump_problem(self, target: str, mission: int | None = None) -> str | None:
         """Why :meth:`jump` to ``target`` can't be made now, or None (what a driver greys out)."""
-        if self.run_mode not in jumps.JUMP_RUN_MODES or self.finished or self._interludes or self._broken:
+        if self._broken or self._jumps.refusal(over=self.finished) is not None:
             return "no jump here"
-        try:
-            jumps.plan_jump(self._plan, self._pos, target, mission, self.study.missions)
-        except ValueError as exc:
-            return str(exc)
-        return None
+        return self._jumps.problem(target, mission)
 
     @property
     def mission_now(self) -> int:
         """The mission the current step belongs to (0 before the first)."""
-        return jumps.mission_of(self._plan, self._pos)
-
-    def _replay_jump(self, event: Mapping[str, Any]) -> None:
-        """Replaying: the logged jump lands where the plan says it does (else the log does not fit)."""
-        try:
-            j = jumps.plan_jump(self._plan, self._pos, str(event.get("target")), event.get("mission"),
-                                self.study.missions)
-        except ValueError as exc:
-            raise ValueError(f"{self.recorder.path / schema.EVENTS_FILE}: event seq {event.get('seq')} jumps from "
-                             f"{event['key']}: {exc}") from None
-        if list(j.to_key) != event.get("to"):
-            raise ValueError(f"{self.recorder.path / schema.EVENTS_FILE}: event seq {event.get('seq')} jumps to "
-                             f"{event.get('to')}, but the study's plan lands at {list(j.to_key)}")
-        self._land(j)
+        return self._jumps.mission_now
 
     def _land(self, j: jumps.Jump) -> None:
-        ms = self._state.mission
-        if ms is not None:
-            ms.clock.pause()
-            if ms.position in j.cut_missions:
-                ms.cut = True
-        self._pos = j.to
+        self._jumps.leave(self._state, j)
         self._step = self._enter()
 
     # -- interruptions ----------------------------------------------------------------------------
     def interruption_began(self, cause: str, *, age_s: float = 0.0) -> None:
         """Something took the current step away from the participant (``schema.INTERRUPTION_CAUSES``):
         the mission clock stops until :meth:`interruption_ended`, and the seconds count in the answer's
-        ``interrupted_s``. A cause already open goes on (ignored); after the End there is nothing to
-        interrupt. ``age_s`` as in :meth:`answer`."""
-        if cause not in schema.INTERRUPTION_CAUSES:
-            raise ValueError(f"unknown interruption {cause!r} (one of {', '.join(schema.INTERRUPTION_CAUSES)})")
-        if self.finished or self._broken:
-            return
-        now = self._clock()
-        t = self._at(age_s, float("-inf"), now)
-        if self._gaps.begin(Opened(cause, t, self._utc_at(t, now), tuple(self._shown_key()))):
-            self._hold_clock(max(t, self._shown_at))
+        ``interrupted_s`` (``interruptions.py``). A cause already open goes on (ignored); after the End
+        there is nothing to interrupt. ``age_s`` as in :meth:`answer`."""
+        interruptions.check_cause(cause)
+        if not self.finished and not self._broken:
+            self._window.begin(cause, age_s, self._course.shown_key())
 
     def interruption_ended(self, cause: str, *, age_s: float = 0.0) -> dict[str, Any] | None:
         """The step is back: log the interruption (one ``interruption`` event) and return it; None if
         ``cause`` was not open. ``StorageError`` if it could not be logged."""
-        opened = self._gaps.open.get(cause)
-        if opened is None or self._broken:
+        fields = None if self._broken else self._window.end(cause, age_s, self._course.shown_key())
+        if fields is None:
             return None
-        now = self._clock()
-        t = self._at(age_s, opened.start, now)
-        _, nothing_open = self._gaps.end(cause, t)
-        if nothing_open:
-            self._release_clock(t)
-        return self._log_interruption(opened, t, now)
+        with self._recording():
+            return self.recorder.append_event("interruption", **fields)
 
     @property
     def open_interruptions(self) -> tuple[str, ...]:
         """The causes of the interruptions under way (the mission clock stands still meanwhile)."""
-        return tuple(self._gaps.open)
+        return self._window.causes
 
     def mission_clock(self) -> float:
         """The mission clock's reading now (what the site screen shows), 0 outside a mission."""
@@ -364,37 +276,8 @@ class Protocol:
 
     def _end_interruptions(self) -> None:
         """The session stops (suspend, withdraw): log the interruptions still open, ending now."""
-        for cause in list(self._gaps.open):
+        for cause in self._window.causes:
             self.interruption_ended(cause)
-
-    def _log_interruption(self, opened: Opened, t: float, now: float) -> dict[str, Any]:
-        where = self._shown_key()
-        with self._recording():
-            return self.recorder.append_event(
-                "interruption", cause=opened.cause, start_utc=opened.start_utc, end_utc=self._utc_at(t, now),
-                duration_s=t - opened.start, step=list(opened.step),
-                **({"end_step": where} if where != list(opened.step) else {}))
-
-    def _hold_clock(self, t: float) -> None:
-        ms = self._state.mission
-        if ms is not None and ms.clock.running:
-            ms.clock.pause(at=t)
-            self._clock_held = True
-
-    def _release_clock(self, t: float) -> None:
-        ms = self._state.mission
-        if self._clock_held and ms is not None:
-            ms.clock.start(at=t)
-        self._clock_held = False
-
-    def _at(self, age_s: float, earliest: float, now: float | None = None) -> float:
-        """The clock time ``age_s`` before ``now``, never before ``earliest``."""
-        now = self._clock() if now is None else now
-        return max(now - max(0.0, float(age_s)), earliest)
-
-    def _utc_at(self, t: float, now: float) -> str:
-        """The wall-clock time of clock time ``t`` (``now`` is the clock's reading at this moment)."""
-        return _utc(utc_now() - datetime.timedelta(seconds=max(0.0, now - t)))
 
     def withdraw(self) -> steps.End:
         """The participant stops: recorded as ``withdrawn``; everything recorded so far is kept."""
@@ -402,7 +285,7 @@ class Protocol:
         if not isinstance(step, steps.End):
             self._end_interruptions()
             with self._recording():
-                self.recorder.append_event("withdraw", at_step=self._at_step())
+                self.recorder.append_event("withdraw", at_step=self._course.at_step())
                 self.recorder.update_session(status="withdrawn", withdrawn_utc=_utc())
                 step = self._end(completed=False)
         return step
@@ -415,7 +298,7 @@ class Protocol:
             if not self.finished and not self._broken:  # broken: the failure has been reported already
                 self._end_interruptions()
                 with self._recording():
-                    self.recorder.append_event("suspend", reason=reason, at_step=self._at_step())
+                    self.recorder.append_event("suspend", reason=reason, at_step=self._course.at_step())
         finally:
             self.close()
 
@@ -449,64 +332,48 @@ class Protocol:
         Live, ``at`` is when the answer was given (the clock's time). Replaying, ``rt``, ``mission_clock``,
         ``utc`` and ``interrupted`` are the logged answer's."""
         with self._recording():
-            planned, state = self._current(), self._state
+            planned, state = self._course.current(), self._state
             kind, key = planned.kind, planned.key
             value = kind.validate(self.study, key, value)
             extra: dict[str, Any] = {}
             if at is not None:
-                interrupted = self._gaps.covered(at)
+                interrupted = self._window.covered(at)
                 extra["interrupted_s"] = interrupted
             if state.mission is not None:
                 extra["mission_clock_s"] = state.mission.clock.read(at)
             logged = state.log(kind.event, key=list(key), value=value, rt_s=rt, **extra)
             state.answer_utc = logged["utc"] if logged is not None else (utc or _utc())
-            state.answer_interrupted_s = interrupted if self._measures_interruptions else None
+            state.answer_interrupted_s = interrupted if self._window.measured else None
             if mission_clock is not None and state.mission is not None:
                 state.mission.clock.set(mission_clock)
-            self._release_clock(self._clock() if at is None else at)  # the step's own clock rules apply
+            self._window.release(self._clock() if at is None else at)  # the step's own clock rules apply
             kind.commit(state, key, value, rt)
-            if self._interludes:
-                self._interludes.pop(0)
-            else:
-                self._pos += 1
+            self._course.advance()
             self._step = self._enter()
-            self._shown_at = self._clock()
-            self._gaps.new_window(self._shown_at)
-            if self._gaps.active:  # an interruption goes on into the next step: its clock stands still too
-                self._hold_clock(self._shown_at if at is None else at)
+            self._window.reopen(hold_from=at)
 
     def _enter(self) -> steps.Step:
         """The current step's view-model (its kind entered and, when live, its showing logged), or the End."""
         state = self._state
-        if self._resumed is not None and not self._interludes:  # back at the step the session resumed at
-            (step, clock_ran), self._resumed = self._resumed, None
+        back = self._course.back()
+        if back is not None:  # the notices are answered: back at the step the session resumed at
+            step, clock_ran = back
             if clock_ran and state.mission is not None:
                 state.mission.clock.start()
             return step
-        if self._pos == len(self._plan):
+        if self._course.done:
             if not state.replaying:  # a resume completes the session once the replay is over
                 self._complete(None)
             return self._end(completed=True)
-        planned = self._current()
+        planned = self._course.current()
         if planned.mission is not None and (state.mission is None or state.mission.position != planned.mission):
             state.begin_mission(planned.mission)
         planned.kind.enter(state, planned.key)
         if not state.replaying:
             self._log_shown(planned)
-        elif self.diverged is None:
-            self._check_reproduced(planned)
+        elif self.diverged is None and self._log is not None:
+            self.diverged = self._log.divergence(planned, state)
         return planned.kind.view(state, planned.key)
-
-    def _check_reproduced(self, planned: step_kinds.Planned) -> None:
-        """Replaying: the step is what its logged showing recorded (the agent believed the same)."""
-        logged = self._shown_log.get((planned.kind.shown_event, *planned.key))
-        why = planned.kind.reproduces(self._state, planned.key, logged) if logged is not None else None
-        if why is not None and logged is not None:
-            recorded = dict(self.recorder.info.get("versions") or {}).get("trustgame", "an unknown version")
-            self.diverged = integrity.Problem(
-                self.recorder.path / schema.EVENTS_FILE,
-                f"event seq {logged.get('seq')} ({' '.join(map(str, planned.key))}): {why}: the session was "
-                f"recorded by an agent that computed differently (trustgame {recorded}; this is {__version__})")
 
     def _complete(self, end: dict[str, Any] | None, **session_updates: Any) -> None:
         """Every planned step is answered: log the ``end`` (unless ``end`` is the one already logged), then
@@ -515,9 +382,6 @@ class Protocol:
         if end is None:
             end = self.recorder.append_event("end", completed=True)
         self.recorder.update_session(**session_updates, status="completed", completed_utc=end["utc"])
-
-    def _current(self) -> step_kinds.Planned:
-        return self._interludes[0] if self._interludes else self._plan[self._pos]
 
     def _log_shown(self, planned: step_kinds.Planned) -> None:
         if planned.kind.shown_event is not None:
@@ -532,11 +396,3 @@ class Protocol:
                    if self.study.recruitment is not None and isinstance(record, Mapping) else None)
         self._step = steps.End(participant_code=code, completed=completed, text=text, handoff=handoff)
         return self._step
-
-    def _at_step(self) -> list[Any]:
-        """Where the session is in its plan: the planned step to answer next, or ["end"]."""
-        return list(self._plan[self._pos].key) if self._pos < len(self._plan) else ["end"]
-
-    def _shown_key(self) -> list[Any]:
-        """The step shown now: an on-resume notice while one is up, else :meth:`_at_step`."""
-        return list(self._interludes[0].key) if self._interludes else self._at_step()

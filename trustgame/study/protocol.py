@@ -1,40 +1,38 @@
-"""The Protocol: the UI-agnostic state machine of a whole session, an orchestrator of step kinds.
+"""The Protocol: one participant's session as its drivers see it, an orchestrator of the objects it owns.
 
 A driver (the Textual app, the headless bot, the fast simulator) reads ``protocol.step`` (a view-model
-from ``steps.py``), shows it and calls ``protocol.answer(value)``. What each step shows, accepts and
-records is its step kind's business (``step_kinds.py``, which says how to add one); what the session has
-accumulated is in ``session_state.py``. The Protocol walks the plan and records through the
-``SessionRecorder``: every answer is an event in ``events.jsonl``, written first (the log is the source
-of truth), then the kind's rows, each fsynced before the next step exists. It owns the collaborators
-that keep the rest: the response window's clock and its interruptions (``interruptions.py``), pilot
-jumps (``jumps.py``), terminal sizes (``terminal.py``); rebuilding a session from its log and what a
-resume checks and repairs first are in ``resume.py``.
+from ``steps.py``), shows it and calls ``protocol.answer(value)``; it reports what only it can see (an
+interruption, the terminal's size, a pilot's jump, a withdrawal, the process stopping). The Protocol
+decides *when*; the *how* is in the objects it owns, one concern each:
 
-**Recording failures** are handled in one place, :meth:`Protocol._recording`: a ``StorageError`` (disk
-full, read-only remount …; it is an ``OSError``) while answering, withdrawing or suspending leaves the
-Protocol *broken*: it refuses further answers with a message saying to restart, and the session on disk
-stays consistent and resumable. The error propagates: the driver decides what the participant sees.
-:meth:`Protocol.suspend` and :meth:`Protocol.close` release the participant's lock even then.
+- ``stepper.py`` enters each step through its kind (``step_kinds.py`` says how to add one) and applies
+  each answer: logged in ``events.jsonl`` first (the log is the source of truth), then the kind's rows,
+  each fsynced before the next step exists;
+- ``course.py`` knows where the session is in its plan, ``session_state.py`` what it has accumulated;
+- ``interruptions.py`` keeps the response window's clock and what interrupted it, ``jumps.py`` pilot
+  jumps, ``terminal.py`` terminal sizes;
+- ``resume.py`` rebuilds a session from its log and checks and repairs its files before a resume writes;
+- ``recording_failures.py`` guards every write: after a failed one the session is broken but resumable.
 """
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 from trustgame.engine import generate_mission
-from trustgame.study import assignment, environment, integrity, interruptions, jumps, participants, schema, steps
-from trustgame.study import step_kinds
+from trustgame.study import assignment, environment, interruptions, jumps, participants, schema, step_kinds, steps
 from trustgame.study.config import StudyConfig
 from trustgame.study.course import Course
+from trustgame.study.integrity import Problem
 from trustgame.study.recorder import SessionRecorder
+from trustgame.study.recording_failures import RecordingGuard
 from trustgame.study.resume import ReplayLog, repair
 from trustgame.study.session_state import SessionState
-from trustgame.study.storage import StorageError
+from trustgame.study.stepper import Stepper
 from trustgame.study.terminal import TerminalSizes
 from trustgame.study.timestamps import format_utc as _utc
 
@@ -49,7 +47,6 @@ class Protocol:
         self.study = study
         self.recorder = recorder
         self._lock = lock
-        self._clock = clock
         self._kinds = step_kinds.SEQUENCE
         self._course = Course(step_kinds.plan(study, self._kinds))
         self._state = SessionState(study, recorder, clock)
@@ -57,16 +54,13 @@ class Protocol:
             clock, self._state, measured=interruptions.measured_in(recorder.info.get("schema_version")))
         self._jumps = jumps.Jumps(self._course, study.missions, recorder.run_mode, recorder.path)
         self._terminal = TerminalSizes(recorder)
-        self._broken = ""
+        self._guard = RecordingGuard()
+        self._stepper = Stepper(study, self._state, self._course, self._window, self._jumps)
         self.notice = lock.notice if lock is not None and lock.notice else ""
         self.order_index = self._state.order_index
         self.strategy_order = self._state.strategy_order
-        self._step: steps.Step
-        self._log: ReplayLog | None = None  # the log a rebuild replays
-        self.diverged: integrity.Problem | None = None
-        """After :meth:`rebuild`: the first logged step this version's engine does not reproduce, or None."""
         if not resuming:  # a resume enters the first step while replaying
-            self._step = self._enter()
+            self._stepper.enter()
 
     # -- construction ---------------------------------------------------------------------------------
     @classmethod
@@ -93,12 +87,10 @@ class Protocol:
             existing = assignment.session_to_resume(root, run_mode, participant_id)
             if existing is not None:
                 return cls._resume(existing, lock, clock)
-            missions = [generate_mission(study.model, study.seed, j).to_dict() for j in range(1, study.missions + 1)]
-            extra: dict[str, Any] = {"missions": missions, "environment": environment.detect()}
-            if simulated is not None:
-                extra["simulated_participant"] = dict(simulated)
-            if recruitment is not None:
-                extra["recruitment"] = dict(recruitment)
+            extra = {"missions": [generate_mission(study.model, study.seed, j).to_dict()
+                                  for j in range(1, study.missions + 1)], "environment": environment.detect(),
+                     **({"simulated_participant": dict(simulated)} if simulated is not None else {}),
+                     **({"recruitment": dict(recruitment)} if recruitment is not None else {})}
             recorder = assignment.new_session(root, run_mode, participant_id, study, order, extra)
             proto = cls(study, recorder, lock, clock=clock)
             proto.recorder.append_event("start", order_index=proto.order_index,
@@ -120,17 +112,13 @@ class Protocol:
         recorder = SessionRecorder.open(Path(session_dir))
         study = StudyConfig.from_dict(recorder.info["config"])
         proto = cls(study, recorder, lock, clock=clock, resuming=True)
-        proto._log = log = ReplayLog.read(recorder, step_kinds.replayed_events(proto._kinds) | {jumps.JUMP_EVENT})
-        with proto._state.replay():
-            proto._step = proto._enter()
-            for event in log.answers:
-                log.check_next(event, proto._course.planned())
-                if event.get("kind") == jumps.JUMP_EVENT:
-                    proto._land(proto._jumps.replayed(event))
-                else:
-                    proto._apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"), event.get("utc"),
-                                 event.get("interrupted_s"))
+        proto._stepper.replay(ReplayLog.read(recorder, step_kinds.replayed_events(proto._kinds) | {jumps.JUMP_EVENT}))
         return proto
+
+    @property
+    def diverged(self) -> Problem | None:
+        """After :meth:`rebuild`: the first logged step this version's engine does not reproduce, or None."""
+        return self._stepper.diverged
 
     @property
     def derived_rows(self) -> dict[str, list[dict[str, Any]]]:
@@ -143,35 +131,30 @@ class Protocol:
         nothing written, where they disagree with it), then continue — or complete the session when the
         log holds every answer."""
         proto = cls.rebuild(session_dir, lock=lock, clock=clock)
-        recorder, study, log = proto.recorder, proto.study, proto._log
+        recorder, study, stepper, log = proto.recorder, proto.study, proto._stepper, proto._stepper.log
         assert log is not None  # rebuild read it
         repaired = repair(session_dir, recorder, study, proto.derived_rows, proto.diverged)
         current = proto._course.planned()
         if current is not None and not log.was_shown(current):
-            proto._log_shown(current)  # the step was built during replay, so it was not logged yet
+            stepper.log_shown(current)  # the step was built during replay, so it was not logged yet
         proto._window.reopen()
         proto.recorder.append_event("resume", at_step=proto._course.at_step(), replayed=len(log.answers),
                                     **({"repaired_rows": repaired} if repaired else {}),
                                     environment=environment.detect())
         lagging = {k: v for k, v in proto._state.session_updates.items() if recorder.info.get(k) != v}
         if proto.finished:  # the log holds every answer: finish what a kill interrupted (issue 10.2)
-            proto._complete(log.end, **lagging)
+            stepper.complete(log.end, **lagging)
         elif lagging:
             recorder.update_session(**lagging)
         notices = [] if proto.finished else step_kinds.on_resume(study, proto._kinds)
-        if notices:  # shown first, with the mission clock paused
-            ms, proto._state.resumed_at = proto._state.mission, current.key if current else None
-            proto._state.left_utc = interruptions.left_at(log.events, {k.event for k in proto._kinds})
-            proto._course.show_first(notices, proto._step, ms is not None and ms.clock.running)
-            if ms is not None:
-                ms.clock.pause()
-            proto._step = proto._enter()
+        if notices:
+            stepper.show_first(notices, interruptions.left_at(log.events, {k.event for k in proto._kinds}))
         return proto
 
     # -- public API -----------------------------------------------------------------------------------
     @property
     def step(self) -> steps.Step:
-        return self._step
+        return self._stepper.step
 
     @property
     def participant_id(self) -> str:
@@ -187,7 +170,7 @@ class Protocol:
 
     @property
     def finished(self) -> bool:
-        return isinstance(self._step, steps.End)
+        return self._stepper.finished
 
     @property
     def progress(self) -> tuple[int, int]:
@@ -196,7 +179,7 @@ class Protocol:
 
     def answer(self, value: Any, *, age_s: float = 0.0) -> steps.Step:
         """Record the answer to the current step and advance. ``ValueError`` if it is not valid for it;
-        ``StorageError`` if it could not be recorded (see *Recording failures* above).
+        ``StorageError`` if it could not be recorded (``recording_failures.py``).
 
         ``age_s``: how long before this call the participant gave the answer (a driver that stamps its
         input events passes now − the event's time), so the response time ends at the input itself,
@@ -204,15 +187,16 @@ class Protocol:
         if self.finished:
             raise ValueError("the session is over: no step to answer")
         at = self._window.answered(age_s)
-        self._apply(value, at - self._window.shown_at, None, at=at)
-        return self._step
+        with self._guard:
+            self._stepper.apply(value, at - self._window.shown_at, None, at=at)
+        return self._stepper.step
 
     def terminal_resized(self, width: int, height: int) -> None:
         """The session is shown on a terminal of ``width`` × ``height`` characters (the driver says so
         when it starts and at every change): recorded as ``terminal.py`` says. ``StorageError`` if it
         could not be."""
-        if not self.finished and not self._broken:
-            with self._recording():
+        if not self.finished and not self._guard.broken:
+            with self._guard:
                 self._terminal.shown(width, height)
 
     # -- pilot jumps ----------------------------------------------------------------------------------
@@ -224,16 +208,16 @@ class Protocol:
         refusal = self._jumps.refusal(over=self.finished)
         if refusal is not None:
             raise ValueError(refusal)
-        with self._recording():
+        with self._guard:
             j = self._jumps.plan(target, mission)
             self._state.log(jumps.JUMP_EVENT, key=self._course.at_step(), **j.fields())
-            self._land(j)
+            self._stepper.land(j)
             self._window.reopen()
-        return self._step
+        return self._stepper.step
 
     def jump_problem(self, target: str, mission: int | None = None) -> str | None:
         """Why :meth:`jump` to ``target`` can't be made now, or None (what a driver greys out)."""
-        if self._broken or self._jumps.refusal(over=self.finished) is not None:
+        if self._guard.broken or self._jumps.refusal(over=self.finished) is not None:
             return "no jump here"
         return self._jumps.problem(target, mission)
 
@@ -242,10 +226,6 @@ class Protocol:
         """The mission the current step belongs to (0 before the first)."""
         return self._jumps.mission_now
 
-    def _land(self, j: jumps.Jump) -> None:
-        self._jumps.leave(self._state, j)
-        self._step = self._enter()
-
     # -- interruptions ----------------------------------------------------------------------------
     def interruption_began(self, cause: str, *, age_s: float = 0.0) -> None:
         """Something took the current step away from the participant (``schema.INTERRUPTION_CAUSES``):
@@ -253,16 +233,16 @@ class Protocol:
         ``interrupted_s`` (``interruptions.py``). A cause already open goes on (ignored); after the End
         there is nothing to interrupt. ``age_s`` as in :meth:`answer`."""
         interruptions.check_cause(cause)
-        if not self.finished and not self._broken:
+        if not self.finished and not self._guard.broken:
             self._window.begin(cause, age_s, self._course.shown_key())
 
     def interruption_ended(self, cause: str, *, age_s: float = 0.0) -> dict[str, Any] | None:
         """The step is back: log the interruption (one ``interruption`` event) and return it; None if
         ``cause`` was not open. ``StorageError`` if it could not be logged."""
-        fields = None if self._broken else self._window.end(cause, age_s, self._course.shown_key())
+        fields = None if self._guard.broken else self._window.end(cause, age_s, self._course.shown_key())
         if fields is None:
             return None
-        with self._recording():
+        with self._guard:
             return self.recorder.append_event("interruption", **fields)
 
     @property
@@ -281,13 +261,13 @@ class Protocol:
 
     def withdraw(self) -> steps.End:
         """The participant stops: recorded as ``withdrawn``; everything recorded so far is kept."""
-        step = self._step
+        step = self._stepper.step
         if not isinstance(step, steps.End):
             self._end_interruptions()
-            with self._recording():
+            with self._guard:
                 self.recorder.append_event("withdraw", at_step=self._course.at_step())
                 self.recorder.update_session(status="withdrawn", withdrawn_utc=_utc())
-                step = self._end(completed=False)
+                step = self._stepper.end(completed=False)
         return step
 
     def suspend(self, reason: str) -> None:
@@ -295,9 +275,9 @@ class Protocol:
         ``in_progress`` and resumable. Completed steps are already on disk. The lock is released even
         when the log can't be written (a ``StorageError`` then propagates)."""
         try:
-            if not self.finished and not self._broken:  # broken: the failure has been reported already
+            if not self.finished and not self._guard.broken:  # broken: the failure has been reported already
                 self._end_interruptions()
-                with self._recording():
+                with self._guard:
                     self.recorder.append_event("suspend", reason=reason, at_step=self._course.at_step())
         finally:
             self.close()
@@ -312,87 +292,3 @@ class Protocol:
             except OSError as exc:
                 log.warning("could not remove the lock file %s: %s", lock.path, exc)
         self.recorder.close()
-
-    # -- the state machine ----------------------------------------------------------------------------
-    @contextlib.contextmanager
-    def _recording(self) -> Iterator[None]:
-        """Every write of a live session happens inside this block (see *Recording failures* above)."""
-        if self._broken:
-            raise StorageError(f"recording failed earlier ({self._broken}); restart to resume the session")
-        try:
-            yield
-        except StorageError as exc:
-            self._broken = str(exc)
-            raise
-
-    def _apply(self, value: Any, rt: float | None, mission_clock: float | None, utc: str | None = None,
-               interrupted: float | None = None, *, at: float | None = None) -> None:
-        """Validate → log the answer (the source of truth) → commit (state and rows) → enter the next step.
-
-        Live, ``at`` is when the answer was given (the clock's time). Replaying, ``rt``, ``mission_clock``,
-        ``utc`` and ``interrupted`` are the logged answer's."""
-        with self._recording():
-            planned, state = self._course.current(), self._state
-            kind, key = planned.kind, planned.key
-            value = kind.validate(self.study, key, value)
-            extra: dict[str, Any] = {}
-            if at is not None:
-                interrupted = self._window.covered(at)
-                extra["interrupted_s"] = interrupted
-            if state.mission is not None:
-                extra["mission_clock_s"] = state.mission.clock.read(at)
-            logged = state.log(kind.event, key=list(key), value=value, rt_s=rt, **extra)
-            state.answer_utc = logged["utc"] if logged is not None else (utc or _utc())
-            state.answer_interrupted_s = interrupted if self._window.measured else None
-            if mission_clock is not None and state.mission is not None:
-                state.mission.clock.set(mission_clock)
-            self._window.release(self._clock() if at is None else at)  # the step's own clock rules apply
-            kind.commit(state, key, value, rt)
-            self._course.advance()
-            self._step = self._enter()
-            self._window.reopen(hold_from=at)
-
-    def _enter(self) -> steps.Step:
-        """The current step's view-model (its kind entered and, when live, its showing logged), or the End."""
-        state = self._state
-        back = self._course.back()
-        if back is not None:  # the notices are answered: back at the step the session resumed at
-            step, clock_ran = back
-            if clock_ran and state.mission is not None:
-                state.mission.clock.start()
-            return step
-        if self._course.done:
-            if not state.replaying:  # a resume completes the session once the replay is over
-                self._complete(None)
-            return self._end(completed=True)
-        planned = self._course.current()
-        if planned.mission is not None and (state.mission is None or state.mission.position != planned.mission):
-            state.begin_mission(planned.mission)
-        planned.kind.enter(state, planned.key)
-        if not state.replaying:
-            self._log_shown(planned)
-        elif self.diverged is None and self._log is not None:
-            self.diverged = self._log.divergence(planned, state)
-        return planned.kind.view(state, planned.key)
-
-    def _complete(self, end: dict[str, Any] | None, **session_updates: Any) -> None:
-        """Every planned step is answered: log the ``end`` (unless ``end`` is the one already logged), then
-        mark ``session.json`` completed, at the end's time. The log first, so a kill between the two
-        leaves a session that resume completes."""
-        if end is None:
-            end = self.recorder.append_event("end", completed=True)
-        self.recorder.update_session(**session_updates, status="completed", completed_utc=end["utc"])
-
-    def _log_shown(self, planned: step_kinds.Planned) -> None:
-        if planned.kind.shown_event is not None:
-            self.recorder.append_event(planned.kind.shown_event, key=list(planned.key),
-                                       **planned.kind.shown(self._state, planned.key))
-
-    def _end(self, completed: bool) -> steps.End:
-        code = schema.participant_code(self.recorder.session_id)
-        text = self.study.texts.end if completed else self.study.texts.ui("end.withdrawn")
-        record = self.recorder.info.get("recruitment")
-        handoff = (self.study.recruitment.handoff(completed, self.recorder.participant_id, record)
-                   if self.study.recruitment is not None and isinstance(record, Mapping) else None)
-        self._step = steps.End(participant_code=code, completed=completed, text=text, handoff=handoff)
-        return self._step

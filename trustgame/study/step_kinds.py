@@ -59,6 +59,7 @@ from trustgame.study import steps
 from trustgame.study.config import StudyConfig
 from trustgame.study.integrity import close
 from trustgame.study.questionnaires import Instrument
+from trustgame.study.schema import participant_code
 from trustgame.study.session_state import PracticeState, SessionState
 from trustgame.study.storage import dumps
 from trustgame.study.timestamps import parse_utc
@@ -157,6 +158,17 @@ def replayed_events(kinds: Sequence[StepKind]) -> set[str]:
 def on_resume(study: StudyConfig, kinds: Sequence[StepKind]) -> list[Planned]:
     """The steps shown when a session resumes, before the step it resumed at."""
     return [Planned(k, key, None) for k in kinds if k.scope is Scope.ON_RESUME for key in k.keys(study, ())]
+
+
+def end_view(state: SessionState, completed: bool) -> steps.End:
+    """The End a session shows when it is over (not a step: it has no answer): the participant's code, the
+    study's closing text (or the withdrawn one) and, for a panel participant, the hand-off back to the panel."""
+    study, recorder = state.study, state.recorder
+    record = recorder.info.get("recruitment")
+    handoff = (study.recruitment.handoff(completed, recorder.participant_id, record)
+               if study.recruitment is not None and isinstance(record, Mapping) else None)
+    return steps.End(participant_code=participant_code(recorder.session_id), completed=completed,
+                     text=study.texts.end if completed else study.texts.ui("end.withdrawn"), handoff=handoff)
 
 
 # -- answers ------------------------------------------------------------------------------------------

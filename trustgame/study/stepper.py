@@ -1,0 +1,146 @@
+"""Stepping through a session's plan: each step entered through its kind, each answer applied, live or replayed.
+
+This is where the step kinds' hooks (``step_kinds.py``) are called, in their order: a step is entered
+(:meth:`StepKind.enter`), its showing logged (``shown``) and its view-model built (``view``); an answer is
+validated, logged in ``events.jsonl`` first (the log is the source of truth), committed (state and rows,
+each fsynced), and the next step entered. While a resume replays the log (``SessionState.replay``) the
+same calls write nothing, and each step is checked against its logged showing (``resume.ReplayLog``).
+The Protocol owns one :class:`Stepper` and decides *when* to step; the Stepper knows *how*.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from trustgame.study import integrity, step_kinds, steps
+from trustgame.study.config import StudyConfig
+from trustgame.study.course import Course
+from trustgame.study.interruptions import ResponseWindow
+from trustgame.study.jumps import JUMP_EVENT, Jump, Jumps
+from trustgame.study.resume import ReplayLog
+from trustgame.study.session_state import SessionState
+from trustgame.study.timestamps import format_utc
+
+
+class Stepper:
+    """The step on screen (:attr:`step`) and the two moves that change it: :meth:`enter` and :meth:`apply`."""
+
+    def __init__(self, study: StudyConfig, state: SessionState, course: Course, window: ResponseWindow,
+                 jumps: Jumps) -> None:
+        self.study = study
+        self._state = state
+        self._course = course
+        self._window = window
+        self._jumps = jumps
+        self.step: steps.Step
+        self.log: ReplayLog | None = None
+        """The log being replayed (a rebuild sets it), against which each entered step is checked."""
+        self.diverged: integrity.Problem | None = None
+        """The first replayed step this version's engine does not reproduce, or None."""
+
+    def apply(self, value: Any, rt: float | None, mission_clock: float | None, utc: str | None = None,
+              interrupted: float | None = None, *, at: float | None = None) -> None:
+        """Validate → log the answer (the source of truth) → commit (state and rows) → enter the next step.
+
+        Live, ``at`` is when the answer was given (the clock's time). Replaying, ``rt``, ``mission_clock``,
+        ``utc`` and ``interrupted`` are the logged answer's."""
+        planned, state = self._course.current(), self._state
+        kind, key = planned.kind, planned.key
+        value = kind.validate(self.study, key, value)
+        extra: dict[str, Any] = {}
+        if at is not None:
+            interrupted = self._window.covered(at)
+            extra["interrupted_s"] = interrupted
+        if state.mission is not None:
+            extra["mission_clock_s"] = state.mission.clock.read(at)
+        logged = state.log(kind.event, key=list(key), value=value, rt_s=rt, **extra)
+        state.answer_utc = logged["utc"] if logged is not None else (utc or format_utc())
+        state.answer_interrupted_s = interrupted if self._window.measured else None
+        if mission_clock is not None and state.mission is not None:
+            state.mission.clock.set(mission_clock)
+        self._window.release(state.now() if at is None else at)  # the step's own clock rules apply
+        kind.commit(state, key, value, rt)
+        self._course.advance()
+        self.enter()
+        self._window.reopen(hold_from=at)
+
+    def enter(self) -> steps.Step:
+        """Make the current step :attr:`step` (its kind entered and, when live, its showing logged), or
+        the End once every planned step is answered (a live session is then completed)."""
+        state = self._state
+        back = self._course.back()
+        if back is not None:  # the notices are answered: back at the step the session resumed at
+            self.step, clock_ran = back
+            if clock_ran and state.mission is not None:
+                state.mission.clock.start()
+            return self.step
+        if self._course.done:
+            if not state.replaying:  # a resume completes the session once the replay is over
+                self.complete(None)
+            return self.end(completed=True)
+        planned = self._course.current()
+        if planned.mission is not None and (state.mission is None or state.mission.position != planned.mission):
+            state.begin_mission(planned.mission)
+        planned.kind.enter(state, planned.key)
+        if not state.replaying:
+            self.log_shown(planned)
+        elif self.diverged is None and self.log is not None:
+            self.diverged = self.log.divergence(planned, state)
+        self.step = planned.kind.view(state, planned.key)
+        return self.step
+
+    def land(self, j: Jump) -> None:
+        """Enter the step a pilot jump lands at (it leaves the mission under way stopped, or cut)."""
+        self._jumps.leave(self._state, j)
+        self.enter()
+
+    def replay(self, log: ReplayLog) -> None:
+        """Rebuild the session's state from its log: every logged answer and jump again, nothing written;
+        ``ValueError`` where the log does not follow the study's plan."""
+        self.log = log
+        with self._state.replay():
+            self.enter()
+            for event in log.answers:
+                log.check_next(event, self._course.planned())
+                if event.get("kind") == JUMP_EVENT:
+                    self.land(self._jumps.replayed(event))
+                else:
+                    self.apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"), event.get("utc"),
+                               event.get("interrupted_s"))
+
+    def show_first(self, notices: Sequence[step_kinds.Planned], left_utc: str | None) -> None:
+        """A resume shows on-resume ``notices`` before the step it resumed at (the participant left at
+        ``left_utc``), with that step's mission clock paused until they are answered."""
+        state, ms = self._state, self._state.mission
+        current = self._course.planned()
+        state.resumed_at, state.left_utc = current.key if current else None, left_utc
+        self._course.show_first(notices, self.step, ms is not None and ms.clock.running)
+        if ms is not None:
+            ms.clock.pause()
+        self.enter()
+
+    def log_shown(self, planned: step_kinds.Planned) -> None:
+        """Log that ``planned`` is on screen, with what its kind records then (the agent's belief …)."""
+        if planned.kind.shown_event is not None:
+            self._state.recorder.append_event(planned.kind.shown_event, key=list(planned.key),
+                                              **planned.kind.shown(self._state, planned.key))
+
+    def complete(self, end: dict[str, Any] | None, **session_updates: Any) -> None:
+        """Every planned step is answered: log the ``end`` (unless ``end`` is the one already logged), then
+        mark ``session.json`` completed, at the end's time. The log first, so a kill between the two
+        leaves a session that resume completes."""
+        recorder = self._state.recorder
+        if end is None:
+            end = recorder.append_event("end", completed=True)
+        recorder.update_session(**session_updates, status="completed", completed_utc=end["utc"])
+
+    def end(self, completed: bool) -> steps.End:
+        """Show the End (``step_kinds.end_view``): completed, or withdrawn."""
+        end = step_kinds.end_view(self._state, completed)
+        self.step = end
+        return end
+
+    @property
+    def finished(self) -> bool:
+        return isinstance(self.step, steps.End)

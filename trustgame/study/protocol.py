@@ -11,7 +11,7 @@ decides *when*; the *how* is in the objects it owns, one concern each:
 - ``course.py`` knows where the session is in its plan, ``session_state.py`` what it has accumulated;
 - ``interruptions.py`` keeps the response window's clock and what interrupted it, ``jumps.py`` pilot
   jumps, ``terminal.py`` terminal sizes;
-- ``resume.py`` rebuilds a session from its log and checks and repairs its files before a resume writes;
+- ``resume.py`` reads the log a rebuild replays, and checks and repairs the files before a resume writes;
 - ``recording_failures.py`` guards every write: after a failed one the session is broken but resumable.
 """
 

@@ -1,7 +1,7 @@
 """Rebuilding a session from its event log, and what resuming it checks and repairs before it writes.
 
-Resuming replays the logged answers through the same step kinds with recording off
-(``Protocol.rebuild``), so the agent, the missions and every later row are exactly what an
+Resuming replays the logged answers through the same step kinds with recording off (``Protocol.rebuild``,
+which ``Stepper.replay`` does), so the agent, the missions and every later row are exactly what an
 uninterrupted run would give (times included: a row records when its answer was logged). A replayed
 step whose logged showing records another agent's belief makes the rebuild *diverged*: this version's
 engine computes differently, and a resume then refuses rather than give the participant another agent.

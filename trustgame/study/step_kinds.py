@@ -1,15 +1,15 @@
 """Every kind of step a session is made of, each in one place.
 
 A step kind is one :class:`StepKind` subclass listed in :data:`SEQUENCE`, much like an oTree ``Page``
-listed in ``page_sequence``. The Protocol (``protocol.py``) only orchestrates: it asks :func:`plan` for
-the session's steps, and for the current step calls the kind's hooks in this order:
+listed in ``page_sequence``. Nothing else knows a kind: the Protocol (``protocol.py``) asks :func:`plan`
+for the session's steps, and its Stepper (``stepper.py``) calls the current step's hooks in this order:
 
 1. :meth:`StepKind.enter` — the step becomes current: prepare state (the agent recommends, the clock starts);
 2. :meth:`StepKind.shown` — fields of the ``shown_event`` logged once the participant can see the step;
 3. :meth:`StepKind.view` — the view-model (``steps.py``) a driver shows;
 4. :meth:`StepKind.validate` — a pure check of the answer, returning the value as it will be logged
    (``ValueError`` with a specific message otherwise, like oTree's ``error_message``);
-5. the Protocol logs ``{"kind": event, "key": [...], "value": ..., "rt_s": ...}`` in ``events.jsonl``;
+5. the Stepper logs ``{"kind": event, "key": [...], "value": ..., "rt_s": ...}`` in ``events.jsonl``;
 6. :meth:`StepKind.commit` — update the session's state and write CSV rows (oTree's ``before_next_page``).
 
 Resume replays the logged answers through steps 1, 3, 4 and 6 with recording off (``SessionState.replay``),

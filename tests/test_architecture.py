@@ -14,6 +14,12 @@ TUI = PACKAGE / "tui"
 COMPAT = TUI / "textual_compat.py"
 PRIVATE_NAMES = {"_compositor", "_bindings_ready", "_time", "_bindings", "_merged_bindings"}
 PRIVATE_CLASSES = {"-active", "-selected"}
+SERVE_COMPAT = PACKAGE / "remote" / "textual_serve_compat.py"
+SERVE_PRIVATE_NAMES = {"_make_app", "_process_messages", "_open_app_process", "_build_environment",
+                       "_download_manager", "_exit_event"}
+SERVE_PRIVATE_COMMON_NAMES = {"_process", "_task", "_stdin"}
+"""textual-serve's ``Server`` and ``AppService`` private attributes (the common names: in modules that
+import textual-serve or serve's server)."""
 
 LAYERS = {"engine": 0, "resources": 0, "parallel": 0, "study": 1, "bench": 1.5, "analysis": 2, "tui": 2, "remote": 3, "replay": 3, "export": 3,
           "monitor": 3.5, "cli": 4, "__main__": 5}
@@ -111,3 +117,29 @@ def test_textual_private_api_only_in_textual_compat() -> None:
                 assert node.attr not in PRIVATE_NAMES, where
             elif isinstance(node, ast.Constant) and isinstance(node.value, str):
                 assert node.value not in PRIVATE_CLASSES, where
+
+
+def test_textual_serve_private_api_only_in_its_compat_module() -> None:
+    checked = [p for p in [*sorted(PACKAGE.rglob("*.py")), *sorted((ROOT / "tests").glob("*.py"))]
+               if p not in (SERVE_COMPAT, ROOT / "tests" / "test_textual_serve_compat.py", Path(__file__).resolve())]
+    for path in checked:
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        serving = any(m.startswith(("textual_serve", "trustgame.remote.serve")) for m in imported_names(tree))
+        private = SERVE_PRIVATE_NAMES | (SERVE_PRIVATE_COMMON_NAMES if serving else set())
+        for node in ast.walk(tree):
+            where = f"{path.relative_to(ROOT)}:{getattr(node, 'lineno', '?')}"
+            if isinstance(node, ast.Attribute):
+                assert node.attr not in private, where
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str):  # getattr(obj, "_process")
+                assert node.value not in private, where
+
+
+def imported_names(tree: ast.AST) -> set[str]:
+    """Every module a parsed file imports (any package)."""
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+    return found

@@ -20,16 +20,49 @@ def test_the_delay_doubles_per_wrong_code_up_to_ten_minutes() -> None:
     assert wrong_code_delay(11) == 600.0 and wrong_code_delay(10**9) == 600.0
 
 
-def test_the_ledger_makes_an_address_wait_after_a_tab_used_up_its_codes() -> None:
+def test_the_ledger_counts_every_wrong_code_of_an_address_as_it_is_typed() -> None:
+    """The loophole: a tab closed before its fifth wrong code counted nothing against its address, so tab
+    after tab could try four codes each for ever. Now each wrong code counts when it is typed."""
     ledger = WrongCodeLedger()
     assert ledger.wait_s("10.0.0.1", now=100.0) == 0.0
-    ledger.record("10.0.0.1", MAX_WRONG_CODES, now=100.0)
-    assert ledger.wait_s("10.0.0.1", now=100.0) == 16.0  # the 5th wrong code's successor
-    assert ledger.wait_s("10.0.0.1", now=110.0) == 6.0
-    assert ledger.wait_s("10.0.0.2", now=110.0) == 0.0  # another address is not affected
-    ledger.record("10.0.0.1", MAX_WRONG_CODES, now=120.0)
-    assert ledger.wait_s("10.0.0.1", now=120.0) == 512.0
-    assert ledger.wait_s("10.0.0.1", now=120.0 + code_attempts.FORGET_AFTER_S + 1) == 0.0  # forgotten
+    assert [ledger.record("10.0.0.1", now=100.0 + n) for n in range(4)] == [1, 2, 3, 4]  # e.g. in one tab …
+    assert ledger.wait_s("10.0.0.1", now=103.0) == 8.0  # the 4th wrong code's delay, for every tab
+    assert ledger.wait_s("10.0.0.1", now=109.0) == 2.0
+    assert ledger.wait_s("10.0.0.2", now=109.0) == 0.0  # another address is not affected
+    assert ledger.record("10.0.0.1", now=111.0) == 5  # … and the next tab counts on
+    assert ledger.wait_s("10.0.0.1", now=111.0) == 16.0
+    assert ledger.count("10.0.0.1", now=111.0 + code_attempts.FORGET_AFTER_S + 1) == 0  # forgotten after an hour
+    assert ledger.wait_s("10.0.0.1", now=111.0 + code_attempts.FORGET_AFTER_S + 1) == 0.0
+
+
+def test_the_ledger_remembers_a_bounded_number_of_addresses() -> None:
+    """An attacker cycling addresses must not grow the server's memory without bound."""
+    ledger = WrongCodeLedger()
+    for n in range(3 * code_attempts.MAX_ADDRESSES):
+        ledger.record(f"10.{n >> 16 & 255}.{n >> 8 & 255}.{n & 255}", now=float(n) / 1000)
+    assert len(ledger) == code_attempts.MAX_ADDRESSES
+    newest = 3 * code_attempts.MAX_ADDRESSES - 1
+    assert ledger.count(f"10.{newest >> 16 & 255}.{newest >> 8 & 255}.{newest & 255}", now=30.0) == 1
+    assert ledger.count("10.0.0.0", now=30.0) == 0  # the one longest without a wrong code went first
+    small = WrongCodeLedger(max_addresses=3)
+    for n, address in enumerate(["a", "b", "a", "c", "d"]):  # "a" typed again: "b" is now the oldest
+        small.record(address, now=float(n))
+    assert list(small.wrong) == ["a", "c", "d"] and small.count("a", now=5.0) == 2
+    later = code_attempts.FORGET_AFTER_S + 10.0
+    small.record("e", now=later)  # an hour without a wrong code: forgotten at the next record
+    assert list(small.wrong) == ["e"]
+
+
+@pytest.mark.parametrize("a, b, same", [("2001:db8:1:2::1", "2001:db8:1:2:ffff::9", True),
+                                        ("2001:db8:1:2::1", "2001:db8:1:3::1", False),
+                                        ("::ffff:198.51.100.7", "198.51.100.7", True),
+                                        ("198.51.100.7", "198.51.100.8", False)])
+def test_an_ipv6_address_counts_by_its_64_network(a: str, b: str, same: bool) -> None:
+    """One host or home usually has a whole /64: cycling through it is one address."""
+    ledger = WrongCodeLedger()
+    ledger.record(a, now=0.0)
+    assert ledger.count(b, now=0.0) == (1 if same else 0)
+    assert code_attempts.address_key("x" * 500) == "x" * 64  # a garbage address is a bounded key
 
 
 def error_text(app: TrustGameApp) -> str:
@@ -82,12 +115,47 @@ async def test_after_five_wrong_codes_the_game_closes(tmp_path, monkeypatch) -> 
     assert not (tmp_path / "sim").exists() or not any((tmp_path / "sim").glob("*/session.json"))
 
 
+class AddressBrake:
+    """``serve``'s brake as a tab sees it: the address's count and wait, shared with other tabs."""
+
+    def __init__(self, count: int = 0, wait: float = 0.0) -> None:
+        self.count, self.wait, self.asked = count, wait, 0
+
+    def wait_s(self) -> float:
+        self.asked += 1
+        return self.wait
+
+    def wrong(self) -> int:
+        self.count += 1
+        return self.count
+
+
 @pytest.mark.parametrize("before, shown", [(0, "1 s"), (5, "32 s")])
 async def test_earlier_wrong_codes_of_the_address_keep_the_delay_doubling(tmp_path, before, shown) -> None:
     app = TrustGameApp(None, study=tiny_study(), sessions_root=tmp_path, run_mode="sim",
-                       allowed_ids=frozenset({"P07"}), wrong_codes=before)
+                       allowed_ids=frozenset({"P07"}), brake=AddressBrake(before))
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         await type_code(pilot, app, "P08")
         assert f"try again in {shown}" in error_text(app)
         assert isinstance(app.screen, EntryScreen)
+
+
+async def test_while_the_address_waits_no_code_is_checked_not_even_a_right_one(tmp_path) -> None:
+    """Tabs opened at once must not each guess at full speed: a code waits out the address's delay first."""
+    brake = AddressBrake(count=3, wait=1.3)
+    app = TrustGameApp(None, study=tiny_study(), sessions_root=tmp_path, run_mode="sim",
+                       allowed_ids=frozenset({"P07"}), brake=brake)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        await type_code(pilot, app, "P07")
+        assert app.protocol is None and brake.count == 3  # not checked, and not counted as wrong
+        assert "typed from your connection" in error_text(app) and "try again in 2 s" in error_text(app)
+        assert "That participant ID is not" not in error_text(app)  # it may be the right code
+        field = app.screen.query_one("#participant-id")
+        assert field.disabled
+        brake.wait = 0.0
+        while field.disabled:
+            await asyncio.sleep(0.05)
+        await type_code(pilot, app, "P07")
+        assert app.protocol is not None and app.protocol.participant_id == "P07"

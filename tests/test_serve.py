@@ -272,7 +272,9 @@ async def run_server(server):
     """The aiohttp app of a textual-serve ``Server`` on its port, in this event loop; returns the runner."""
     from aiohttp import web
 
-    runner = web.AppRunner(await server._make_app())
+    from trustgame.remote.textual_serve_compat import web_app
+
+    runner = web.AppRunner(await web_app(server))
     await runner.setup()
     await web.TCPSite(runner, server.host, server.port).start()
     return runner
@@ -311,39 +313,75 @@ async def test_the_page_loads_every_asset_from_this_server_and_has_the_studys_ti
 async def test_an_address_whose_tab_used_up_its_codes_waits_before_the_next_tab(tmp_path: Path) -> None:
     """Issue 10.13: closing a tab after too many wrong codes and opening a new one reset the brake."""
     from trustgame.remote.serve import make_server
-    from trustgame.study.code_attempts import EXIT_TOO_MANY_WRONG_CODES
 
     port = free_port()
     record = tmp_path / "argv"
-    # a stand-in game that records its command line and exits as after five wrong codes
-    script = tmp_path / "game.sh"
-    script.write_text(f'echo "$*" >> {record}\nexit {EXIT_TOO_MANY_WRONG_CODES}\n')
-    server = make_server(f"sh {script}", port=port)
+    # a stand-in game that records its command line and reports five wrong codes to serve's brake
+    script = tmp_path / "game.py"
+    script.write_text("import sys\n"
+                      "from trustgame.remote.code_brake import BrakeClient\n"
+                      f"open({str(record)!r}, 'a').write(' '.join(sys.argv) + '\\n')\n"
+                      "brake = BrakeClient(*sys.argv[sys.argv.index('--code-brake') + 1:][:2])\n"
+                      "print([brake.wrong() for _ in range(5)], file=open(sys.argv[0] + '.out', 'w'))\n")
+    server = make_server(f"{sys.executable} {script}", port=port)
     runner = await run_server(server)
     url = f"ws://127.0.0.1:{port}/ws?width=80&height=24"
     try:
         async with aiohttp.ClientSession() as http:
             async with http.ws_connect(url) as ws:
-                await wait_until(lambda: record.exists(), 10, "the tab's process to start")
-                await asyncio.sleep(0.3)
+                await wait_until(lambda: Path(f"{script}.out").read_text() == "[1, 2, 3, 4, 5]\n", 20,
+                                 "the tab's five wrong codes")
                 await ws.close()
-            await asyncio.sleep(0.3)
+            await wait_until(lambda: not server.brake.tabs, 10, "the closed tab's token to be dropped")
             async with http.get(url) as refused:
                 assert refused.status == 429
                 assert 14 <= int(refused.headers["Retry-After"]) <= 16
                 assert "Please wait" in await refused.text()
+            async with http.get(f"http://127.0.0.1:{port}/") as refused:  # the page says so too
+                assert refused.status == 429 and "Please wait" in await refused.text()
             # another address (a proxy on this machine says whose request it is) is not held up …
-            server.ledger.wrong.clear()
-            server.ledger.record("203.0.113.9", 5, time.monotonic())
+            server.brake.ledger.wrong.clear()
+            server.brake.ledger.record("203.0.113.9", time.monotonic())
             async with http.get(url, headers={"X-Forwarded-For": "198.51.100.1, 203.0.113.9"}) as refused:
                 assert refused.status == 429  # the proxy's own (last) entry counts, not what the client wrote
             async with http.ws_connect(url, headers={"X-Forwarded-For": "203.0.113.10"}) as ws:
-                await asyncio.sleep(0.3)
-            server.ledger.wrong["127.0.0.1"] = (5, time.monotonic() - 100)  # … and after the wait,
-            async with http.ws_connect(url) as ws:                          # the next tab counts on from 5
-                await wait_until(lambda: "--wrong-codes 5" in record.read_text(), 10, "the second tab")
+                await wait_until(lambda: len(record.read_text().splitlines()) == 2, 20, "the other address's tab")
+            assert server.brake.ledger.count("203.0.113.10", time.monotonic()) == 5  # its own count
     finally:
         await runner.cleanup()
+    assert server.brake.path is not None and not server.brake.path.parent.exists()  # the socket's folder is gone
+
+
+async def test_wrong_codes_count_per_address_across_tabs_as_they_are_typed(tmp_path: Path) -> None:
+    """The loophole: a tab closed before its fifth wrong code counted nothing against its address, so an
+    attacker could open tab after tab and try four codes in each; and tabs opened at once each had the
+    whole series. Now every wrong code counts for the address, in whichever tab it is typed."""
+    codes = tmp_path / "codes.txt"
+    codes.write_text("P07-k3v9x2\n", encoding="utf-8")
+    url = "ws://127.0.0.1:{}/ws?width=100&height=30"
+    with serving(tmp_path, "--study", str(tiny_study(tmp_path)), "--sessions-dir", str(tmp_path / "s"),
+                 "--codes", str(codes)) as port:
+        async with aiohttp.ClientSession() as http:
+            async with http.ws_connect(url.format(port)) as ws:
+                first = Tab(ws)
+                await first.expect("participant ID")
+                await first.press("P07-guess1", "enter")
+                await first.expect("try again in 1 s")
+            await asyncio.sleep(1.2)  # the first tab is closed after one wrong code
+            async with http.ws_connect(url.format(port)) as ws_b, http.ws_connect(url.format(port)) as ws_c:
+                b, c = Tab(ws_b), Tab(ws_c)
+                await b.expect("participant ID")
+                await c.expect("participant ID")
+                await b.press("P07-guess2", "enter")
+                await b.expect("try again in 2 s")  # the address's second wrong code (a fresh tab said 1 s)
+                async with http.get(url.format(port)) as refused:
+                    assert refused.status == 429  # no new tab meanwhile
+                await c.press("P07-k3v9x2", "enter")  # even the right code waits in another open tab
+                await c.expect("typed from your connection")
+                assert not list((tmp_path / "s").glob("real/*/session.json"))
+                await asyncio.sleep(2.2)
+                await c.press("enter")
+                await c.expect("Consent to take part")
 
 
 async def test_a_wrong_code_in_a_served_tab_holds_the_entry_screen(tmp_path: Path) -> None:

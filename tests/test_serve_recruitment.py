@@ -5,6 +5,7 @@ panel, unsafe panel IDs and participants who already took part get a message pag
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import json
 import re
@@ -137,6 +138,30 @@ async def test_an_unsafe_panel_id_gets_a_message_page_and_nothing_is_written(tmp
             # a page without the panel's parameter is the ordinary entry screen
             status, _, ws_url = await open_link(http, host, "")
             assert status == 200 and ws_url.endswith("/ws")
+    assert not sessions_of(tmp_path)
+
+
+async def test_a_panel_link_with_an_id_not_on_the_codes_list_is_a_wrong_code(tmp_path) -> None:
+    """A page that answers "not on the list" to a link is an oracle for codes at HTTP speed: it brakes like
+    the entry screen, for the address, on the page, its websocket and the entry screen alike."""
+    codes = tmp_path / "codes.txt"
+    codes.write_text(f"{PID}\n", encoding="utf-8")
+    with serving(tmp_path, "--study", str(study_file_with(tmp_path, PANEL)), "--sessions-dir",
+                 str(tmp_path / "sessions"), "--codes", str(codes)) as port:
+        host = f"127.0.0.1:{port}"
+        async with aiohttp.ClientSession() as http:
+            status, page, ws_url = await open_link(http, host, "PROLIFIC_PID=guess1")
+            assert status == 403 and ws_url is None and "not on this study&#39;s list" in page
+            for query in ("PROLIFIC_PID=guess2", f"PROLIFIC_PID={PID}", ""):  # no guess is checked meanwhile
+                async with http.get(f"http://{host}/?{query}") as resp:
+                    assert resp.status == 429 and resp.headers["Retry-After"] == "1"
+            await asyncio.sleep(1.1)
+            assert (await open_link(http, host, "PROLIFIC_PID=guess2"))[0] == 403
+            async with http.get(f"http://{host}/?PROLIFIC_PID={PID}") as resp:
+                assert resp.status == 429 and resp.headers["Retry-After"] == "2"  # the 2nd wrong code's delay
+            await asyncio.sleep(2.1)
+            status, _, ws_url = await open_link(http, host, f"PROLIFIC_PID={PID}")
+            assert status == 200 and "/ws/r/" in ws_url
     assert not sessions_of(tmp_path)
 
 

@@ -20,8 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-scale", type=float, metavar="X", help="multiply the real search waits (0 = none)")
     p.add_argument("--codes", metavar="FILE",
                    help="only the participant IDs listed in FILE may start or resume a session on the entry screen")
-    # set by ``serve`` for a new tab: wrong codes the client's address typed in earlier tabs (the delays go on doubling)
-    p.add_argument("--wrong-codes", type=int, default=0, help=argparse.SUPPRESS)
+    # set by ``serve`` for each tab: its socket and the tab's token, which count wrong codes per client address
+    p.add_argument("--code-brake", nargs=2, metavar=("SOCKET", "TOKEN"), help=argparse.SUPPRESS)
     # set by ``serve`` for a recruitment-panel link: the link's URL parameters (JSON), resolved again here
     p.add_argument("--panel-params", metavar="JSON", help=argparse.SUPPRESS)
     for name in ("--strategy", "--missions", "--sites", "--set"):  # so that they get a message, not "unrecognized"
@@ -75,7 +75,7 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
                        run_mode="pilot" if pilot else "real",
                        mode=UIMode(pilot=pilot, locked=getattr(args, "locked", False)),
                        order=fixed_order(args, study), allowed_ids=allowed,
-                       wrong_codes=max(0, getattr(args, "wrong_codes", 0)), recruitment=recruitment)
+                       brake=_code_brake(args), recruitment=recruitment)
         try:
             app.run()
         finally:  # the App releases it on unmount; this covers an App that never got that far
@@ -84,6 +84,15 @@ def launch(args: argparse.Namespace, *, pilot: bool) -> int:
     if app.exit_watchdog is not None:  # the clean exit after SIGHUP/SIGTERM finished in time
         app.exit_watchdog.cancel()
     return _report(app, "pilot" if pilot else "play")
+
+
+def _code_brake(args: argparse.Namespace):
+    """``serve``'s brake on wrong codes for this tab (``--code-brake``), or None (this terminal's own)."""
+    if not getattr(args, "code_brake", None):
+        return None
+    from trustgame.remote.code_brake import BrakeClient
+
+    return BrakeClient(*args.code_brake)
 
 
 def _panel_link(study, args: argparse.Namespace) -> dict | None:

@@ -15,12 +15,10 @@ TLS reverse proxy in front (see the README's *Remote participants* section).
 
 from __future__ import annotations
 
-import asyncio
 import base64
 import binascii
 import ipaddress
 import json
-import logging
 import math
 import os
 import shlex
@@ -29,12 +27,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from trustgame.study.code_attempts import EXIT_TOO_MANY_WRONG_CODES, MAX_WRONG_CODES, WrongCodeLedger
 from trustgame.study.config import StudyConfig
 from trustgame.study.reader import iter_sessions
 from trustgame.study.ui_text import UIText, default_ui_text
-
-log = logging.getLogger(__name__)
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8000
@@ -110,35 +105,46 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
 
     It refuses tabs beyond ``max_sessions`` running at once: each tab is a Python process (~100 MB RSS
     measured), so an unbounded number of tabs could exhaust a small VM; a refused tab gets HTTP 503 and
-    can simply be reloaded later. An address whose tab closed after too many wrong participant codes
-    waits (HTTP 429) out the next delay, and its next tab starts with that count (see
-    :mod:`trustgame.study.code_attempts`). ``text``: the study's UI text (default the shipped one).
+    can simply be reloaded later. Wrong participant codes count against the client's address in every
+    tab as they are typed (:mod:`trustgame.remote.code_brake`); while an address waits out its delay, its
+    page and new tabs get HTTP 429. ``text``: the study's UI text (default the shipped one).
 
     With a ``study`` that has ``[recruitment]`` (and its ``sessions_root``), a page opened with the panel's
     participant parameter starts that participant's game without the entry screen: the page checks the
-    ID (unsafe, not on ``allowed_ids``, or already taken part: a message page instead) and hands the link's
-    parameters to the tab through its websocket URL (``/ws/r/<ticket>``); the tab checks them again.
+    ID (unsafe, not on ``allowed_ids`` — a wrong code like one typed —, or already taken part: a message
+    page instead) and hands the link's parameters to the tab through its websocket URL
+    (``/ws/r/<ticket>``); the tab checks them again.
     """
     import aiohttp_jinja2
     from aiohttp import web
-    from textual_serve.app_service import AppService
-    from textual_serve.server import Server, to_int
+    from textual_serve.server import to_int
+
+    from trustgame.remote.code_brake import BrakeService
+    from trustgame.remote.textual_serve_compat import RoutedServer, run_tab
 
     wording = text or default_ui_text()
     panel = study.recruitment if study is not None else None
 
-    class StudyServer(Server):
+    class StudyServer(RoutedServer):
         active = 0
-        ledger = WrongCodeLedger()
+        brake = BrakeService()
 
-        async def _make_app(self) -> web.Application:
-            app = await super()._make_app()
-            app.router.add_get("/ws/r/{ticket}", self.handle_websocket, name="panel-websocket")
-            return app
+        def extra_routes(self) -> list[web.RouteDef]:
+            return [web.get("/ws/r/{ticket}", self.handle_websocket, name="panel-websocket")]
 
-        def panel_participant(self, params: Mapping[str, str]) -> tuple[str, dict[str, Any]] | str | None:
+        async def on_startup(self, app: web.Application) -> None:
+            await super().on_startup(app)
+            await self.brake.start()
+
+        async def on_shutdown(self, app: web.Application) -> None:
+            await self.brake.stop()
+            await super().on_shutdown(app)
+
+        def panel_participant(self, params: Mapping[str, str],
+                              address: str) -> tuple[str, dict[str, Any]] | str | None:
             """A panel link's (participant ID, recruitment record), or why it can't start (a participant-facing
-            sentence), or None when the page was opened without the panel's parameter (the entry screen)."""
+            sentence), or None when the page was opened without the panel's parameter (the entry screen).
+            An ID not on ``allowed_ids`` is a wrong code from ``address``."""
             if panel is None:
                 return None
             try:
@@ -149,6 +155,7 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
                 return None
             participant_id = resolved[0]
             if allowed_ids is not None and participant_id not in allowed_ids:
+                self.brake.ledger.record(address, time.monotonic())
                 return wording("entry.not_listed")
             taken = [] if run_mode != "real" else [s for s in iter_sessions(sessions_root or ".", (run_mode,))
                      if s.participant_id == participant_id and s.status != "in_progress"]
@@ -170,13 +177,24 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
                     **{k: wording(f"page.{k}") for k in ("loading", "closed", "reload")}}
 
         async def handle_index(self, request: web.Request) -> web.StreamResponse:
+            address = client_address(request)
+            if waiting := self.braked(request, address):
+                return waiting
             context = self.page_context(request)
-            link = self.panel_participant(request.query)
+            link = self.panel_participant(request.query, address)
             if isinstance(link, str):
                 return self.message_page(request, 403, link)
             if link is not None:
                 context["websocket_url"] += f"/r/{encode_ticket(link[1]['params'])}"
             return aiohttp_jinja2.render_template("app_index.html", request, context)
+
+        def braked(self, request: web.Request, address: str) -> web.StreamResponse | None:
+            """HTTP 429 while ``address`` waits out the delay after its last wrong code, else None."""
+            wait = self.brake.ledger.wait_s(address, time.monotonic())
+            if wait <= 0:
+                return None
+            seconds = str(math.ceil(wait))
+            return self.message_page(request, 429, wording("page.wait", seconds=seconds), {"Retry-After": seconds})
 
         def message_page(self, request: web.Request, status: int, message: str,
                          headers: dict[str, str] | None = None) -> web.StreamResponse:
@@ -191,63 +209,26 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
             if StudyServer.active >= max_sessions:
                 return self.message_page(request, 503, wording("page.busy"))
             address = client_address(request)
-            wait = self.ledger.wait_s(address, time.monotonic())
-            if wait > 0:
-                seconds = str(math.ceil(wait))
-                return self.message_page(request, 429, wording("page.wait", seconds=seconds),
-                                         {"Retry-After": seconds})
+            if waiting := self.braked(request, address):
+                return waiting
             tab_command = command
             if "ticket" in request.match_info:
                 try:
-                    link = self.panel_participant(decode_ticket(request.match_info["ticket"]))
+                    link = self.panel_participant(decode_ticket(request.match_info["ticket"]), address)
                 except ValueError:
                     link = wording("page.bad_panel_id")
                 if link is None or isinstance(link, str):
                     return self.message_page(request, 403, link or wording("page.bad_panel_id"))
                 tab_command += (f" --participant {shlex.quote(link[0])} "
                                 f"--panel-params {shlex.quote(json.dumps(link[1]['params']))}")
-            if earlier := self.ledger.count(address, time.monotonic()):
-                tab_command += f" --wrong-codes {earlier}"
+            token = self.brake.open_tab(address)
+            tab_command += f" --code-brake {shlex.quote(str(self.brake.path))} {token}"
             StudyServer.active += 1
             try:
-                websocket, exit_code = await self.run_tab(request, tab_command)
+                return await run_tab(self, request, tab_command)
             finally:
                 StudyServer.active -= 1
-            if exit_code == EXIT_TOO_MANY_WRONG_CODES:
-                self.ledger.record(address, MAX_WRONG_CODES, time.monotonic())
-            return websocket
-
-        async def run_tab(self, request: web.Request, tab_command: str) -> tuple[web.WebSocketResponse, int | None]:
-            """textual-serve's websocket session for ``tab_command``; also returns the game's exit code."""
-            websocket = web.WebSocketResponse(heartbeat=15)
-            width = to_int(request.query.get("width", "80"), 80)
-            height = to_int(request.query.get("height", "24"), 24)
-            service = AppService(tab_command, write_bytes=websocket.send_bytes, write_str=websocket.send_str,
-                                 close=websocket.close,  # type: ignore[arg-type]  # textual-serve's own call
-                                 download_manager=self.download_manager, debug=self.debug)
-            try:
-                await websocket.prepare(request)
-                await service.start(width, height)
-                try:
-                    await self._process_messages(websocket, service)
-                finally:
-                    await service.stop()
-            except asyncio.CancelledError:
-                await websocket.close()
-            except Exception as error:  # as textual-serve does: one tab's failure must not stop the server
-                log.exception(error)
-            return websocket, await _exit_code(service)
+                self.brake.close_tab(token)
 
     return StudyServer(command, host=host, port=port, title=wording("window.title"), public_url=public_url,
                        templates_path=PAGE_DIR)
-
-
-async def _exit_code(service: Any) -> int | None:
-    """The tab's game process's exit code (textual-serve keeps the process as ``_process``), or None."""
-    process = getattr(service, "_process", None)
-    if process is None:
-        return None
-    try:
-        return await asyncio.wait_for(process.wait(), 10)
-    except TimeoutError:
-        return None

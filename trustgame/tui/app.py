@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import os
 import signal
 import threading
@@ -30,6 +31,7 @@ from textual.screen import ModalScreen, Screen
 
 from trustgame.engine.config import rating_to_unit
 from trustgame.study import steps
+from trustgame.study.code_attempts import CodeBrake, LocalBrake
 from trustgame.study.jumps import MISSION, MISSION_END, NEXT_SITE
 from trustgame.study.participants import SessionLocked
 from trustgame.study.storage import StorageError
@@ -84,10 +86,11 @@ class TrustGameApp(App[None]):
 
     def __init__(self, protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
                  run_mode: str = "real", mode: UIMode = UIMode(),
-                 allowed_ids: frozenset[str] | None = None, wrong_codes: int = 0) -> None:
+                 allowed_ids: frozenset[str] | None = None, brake: CodeBrake | None = None) -> None:
         super().__init__()
         self.allowed_ids = allowed_ids  # entry screen: only these IDs may start or resume (None = any valid ID)
-        self.wrong_codes = wrong_codes  # codes refused so far (``serve`` passes those of earlier tabs from the address)
+        self.brake: CodeBrake = brake or LocalBrake()  # ``serve``'s counts the address's wrong codes in every tab
+        self.wrong_codes = 0  # codes refused so far (by the brake's count: under serve, the address's)
         self._wrong_here = 0  # … and on this entry screen (at most MAX_WRONG_CODES)
         self.protocol = protocol
         self.study = study if study is not None or protocol is None else protocol.study
@@ -147,6 +150,8 @@ class TrustGameApp(App[None]):
             return  # a second Enter while the first one's session is already starting
         if self.study is None or self.sessions_root is None:
             raise RuntimeError("TrustGameApp needs study= and sessions_root= to start a session itself")
+        if self.allowed_ids is not None and self._held_by_brake():
+            return
         if self.allowed_ids is not None and participant_id not in self.allowed_ids:
             self._wrong_code()
             return
@@ -165,11 +170,20 @@ class TrustGameApp(App[None]):
         self.show_look()
         self.show_step(self.protocol.step)
 
+    def _held_by_brake(self) -> bool:
+        """Must the entry screen wait before it checks a code (another tab from the participant's address
+        typed a wrong one)? Then it says so and waits, and the code is not checked: not even a right one."""
+        wait = self.brake.wait_s()
+        if wait <= 0 or not isinstance(self.screen, EntryScreen):
+            return False
+        self.screen.hold(wait, self.mode.text("entry.wait_connection", seconds=self.mode.text.amount(math.ceil(wait))))
+        return True
+
     def _wrong_code(self) -> None:
         """A code not on the list: the entry screen waits, longer each time; after too many the game closes."""
         from trustgame.study import code_attempts
 
-        self.wrong_codes += 1
+        self.wrong_codes = self.brake.wrong()
         self._wrong_here += 1
         if not isinstance(self.screen, EntryScreen):
             return
@@ -623,7 +637,7 @@ class TrustGameApp(App[None]):
 def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_root: Path | None = None,
              participant_id: str | None = None, run_mode: str = "real", mode: UIMode = UIMode(),
              order: int | None = None, allowed_ids: frozenset[str] | None = None,
-             simulated: Any = None, wrong_codes: int = 0,
+             simulated: Any = None, brake: CodeBrake | None = None,
              recruitment: dict[str, Any] | None = None) -> TrustGameApp:
     """Build the App the way the CLI and the tests do.
 
@@ -645,4 +659,4 @@ def make_app(protocol: Protocol | None = None, *, study: Any = None, sessions_ro
         protocol = Protocol.start(study, sessions_root, participant_id, run_mode, order=order, simulated=simulated,
                                   recruitment=recruitment)
     return TrustGameApp(protocol, study=study, sessions_root=sessions_root, run_mode=run_mode, mode=mode,
-                        allowed_ids=allowed_ids, wrong_codes=wrong_codes)
+                        allowed_ids=allowed_ids, brake=brake)

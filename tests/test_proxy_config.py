@@ -18,8 +18,9 @@ import aiohttp
 import pytest
 
 from studies import tiny_study_file
-from test_serve import Tab, free_port, serving, stop
+from test_serve import serving
 from trustgame.remote.serve import DEFAULT_PORT
+from trustgame.remote.serve_process import Tab, free_port, stop
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "deploy" / "nginx-trustgame.conf"
 TRUSTGAME = Path(sys.executable).parent / "trustgame"

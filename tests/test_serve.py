@@ -8,8 +8,6 @@ import contextlib
 import csv
 import json
 import re
-import socket
-import subprocess
 import sys
 import time
 from collections.abc import Iterator
@@ -21,51 +19,28 @@ import pytest
 from studies import tiny_study_file
 from trustgame.cli import main
 from trustgame.remote.serve import app_command, is_loopback
+from trustgame.remote.serve_process import Tab, free_port, serve_process
 
 TRUSTGAME = Path(sys.executable).parent / "trustgame"
-ANSI = re.compile(rb"\x1b\[[0-9;?<>=!]*[ -/]*[@-~]|\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)|\x1b[()][0-9A-Za-z]|\x1b[=>78MDEc]")
-KEYS = {"enter": "\r", "right": "\x1b[C", "tab": "\t", "ctrl+c": "\x03", "escape": "\x1b", "end": "\x1b[F"}
 
 
 def tiny_study(folder: Path) -> Path:
     return tiny_study_file(folder, n_sites=3, threats=1)
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def stop(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(timeout=10)
-
-
 @contextlib.contextmanager
 def serving(folder: Path, *options: str, port: int | None = None) -> Iterator[int]:
     """``trustgame serve --port PORT *options`` (output in ``folder/serve.log``), once it listens; its port."""
-    port = port or free_port()
+    started = False
     with (folder / "serve.log").open("wb") as log:
-        proc = subprocess.Popen([str(TRUSTGAME), "serve", "--port", str(port), *options],
-                                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
         try:
-            deadline = time.monotonic() + 20
-            while True:
-                assert proc.poll() is None, (folder / "serve.log").read_text()
-                try:
-                    with socket.create_connection(("127.0.0.1", port), timeout=0.5):
-                        break
-                except OSError:
-                    assert time.monotonic() < deadline, "trustgame serve did not start listening"
-                    time.sleep(0.1)
-            yield port
-        finally:
-            stop(proc)
+            with serve_process(*options, port=port, output=log) as (_, port):
+                started = True
+                yield port
+        except RuntimeError as exc:
+            if started:
+                raise
+            raise AssertionError(f"{exc}: {(folder / 'serve.log').read_text()}") from None
 
 
 @pytest.fixture
@@ -74,38 +49,6 @@ def server(tmp_path: Path):
     with serving(tmp_path, "--study", str(tiny_study(tmp_path)), "--sessions-dir", str(sessions),
                  "--max-sessions", "1") as port:
         yield port, sessions
-
-
-class Tab:
-    """One browser tab: the websocket, the terminal output received, and a keyboard."""
-
-    def __init__(self, ws):
-        self.ws = ws
-        self.raw = bytearray()
-        self.mark = 0
-
-    async def expect(self, text: str, timeout: float = 20.0) -> None:
-        deadline = time.monotonic() + timeout
-        while text not in ANSI.sub(b"", bytes(self.raw[self.mark:])).decode("utf-8", "replace"):
-            left = deadline - time.monotonic()
-            if left <= 0:
-                tail = ANSI.sub(b"", bytes(self.raw)).decode("utf-8", "replace")[-1500:]
-                raise AssertionError(f"{text!r} did not appear within {timeout} s; output ends with:\n{tail}")
-            try:
-                msg = await self.ws.receive(timeout=min(left, 0.5))
-            except TimeoutError:
-                continue
-            if msg.type == aiohttp.WSMsgType.BINARY:
-                self.raw += msg.data
-            elif msg.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED, aiohttp.WSMsgType.ERROR):
-                raise AssertionError(f"websocket closed while waiting for {text!r}")
-
-    async def press(self, *keys: str) -> None:
-        await asyncio.sleep(0.15)
-        self.mark = len(self.raw)
-        for k in keys:
-            await self.ws.send_str(json.dumps(["stdin", KEYS.get(k, k)]))
-            await asyncio.sleep(0.12)
 
 
 def session_dir(sessions: Path) -> Path:

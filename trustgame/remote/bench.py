@@ -23,21 +23,19 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import math
 import os
 import re
 import shutil
-import socket
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 from trustgame.bench import register
+from trustgame.remote.serve_process import Tab as BrowserTab, serve_process
 from trustgame.resources import default_study_path
 
 KEYPRESS_LIMIT_MS = 100.0
@@ -50,57 +48,29 @@ MEMORY_TABS = 4
 TIME_BUDGET_S = 240.0
 IDLE_S = 3.0
 RIGHT = "\x1b[C"
-_ANSI = re.compile(rb"\x1b\[[0-9;?<>=!]*[ -/]*[@-~]|\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)|\x1b[()][0-9A-Za-z]|\x1b[=>78MDEc]")
 _results: dict[str, float] = {}
 
 
-class _Tab:
-    """One browser tab on the websocket: what it shows, and keys."""
-
-    def __init__(self, ws) -> None:
-        self.ws = ws
-        self.raw = bytearray()
-        self.site = 0  # the mission's site on screen
-
-    async def expect(self, text: str, since: int, timeout: float = 60.0) -> None:
-        import aiohttp
-
-        deadline = time.monotonic() + timeout
-        while text not in _ANSI.sub(b"", bytes(self.raw[since:])).decode("utf-8", "replace"):
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError(f"{text!r} did not appear within {timeout} s")
-            with contextlib.suppress(TimeoutError):
-                msg = await self.ws.receive(timeout=min(left, 1.0))
-                if msg.type == aiohttp.WSMsgType.BINARY:
-                    self.raw += msg.data
-                elif msg.type != aiohttp.WSMsgType.TEXT:
-                    raise ConnectionError("the tab's websocket closed")
-
-    async def key(self, data: str, shows: str, timeout: float = 60.0) -> float:
-        """Send ``data``; milliseconds until ``shows`` is on screen."""
-        mark = len(self.raw)
-        t = time.perf_counter()
-        await self.ws.send_str(json.dumps(["stdin", data]))
-        await self.expect(shows, mark, timeout)
-        return 1e3 * (time.perf_counter() - t)
+class Tab(BrowserTab):
+    site = 0
+    """The mission's site on screen."""
 
 
-async def _open_tab(http, port: int, n: int) -> _Tab:
+async def _open_tab(http, port: int, n: int) -> Tab:
     """A tab that has entered its participant ID and consented: on instruction page 1."""
     ws = await http.ws_connect(f"ws://127.0.0.1:{port}/ws?width=100&height=30")
-    tab = _Tab(ws)
-    await tab.expect("participant ID", 0, timeout=120)
+    tab = Tab(ws)
+    await tab.expect("participant ID", timeout=120, since=0)
     await tab.key(f"bench{n:03d}\r", "Consent to take part")
     await asyncio.sleep(0.5)
     await tab.key("\x1b[F", "goes to the buttons")  # End: "I agree" waits for the end of the consent text
     mark = len(tab.raw)
-    await tab.ws.send_str(json.dumps(["stdin", "\t"]))  # focus "I agree" (the first button)
+    await tab.send("\t")  # focus "I agree" (the first button)
     for attempt in range(4):  # then Enter presses it; on a busy machine an early one can be lost: again
         await asyncio.sleep(0.5)
-        await tab.ws.send_str(json.dumps(["stdin", "\r"]))
+        await tab.send("\r")
         try:
-            await tab.expect("Page 1 of 4", mark, timeout=5 if attempt < 3 else 60)
+            await tab.expect("Page 1 of 4", timeout=5 if attempt < 3 else 60, since=mark)
             break
         except TimeoutError:
             if attempt == 3:
@@ -109,13 +79,13 @@ async def _open_tab(http, port: int, n: int) -> _Tab:
     return tab
 
 
-async def _to_first_site(tab: _Tab) -> None:
+async def _to_first_site(tab: Tab) -> None:
     """Instructions, the practice site and the pre-mission sliders, as in the default study."""
     for _ in range(4):
         await asyncio.sleep(0.3)
         mark = len(tab.raw)
-        await tab.ws.send_str(json.dumps(["stdin", RIGHT]))
-    await tab.expect("Drone scan of site 1", mark)
+        await tab.send(RIGHT)
+    await tab.expect("Drone scan of site 1", timeout=60, since=mark)
     await tab.key("y", "Search of site 1 complete")
     await tab.key("\r", "How much do you trust")
     for prompt in ("what matters more to you", "Before the mission starts", "Drone scan of site 1"):
@@ -123,14 +93,14 @@ async def _to_first_site(tab: _Tab) -> None:
     tab.site = 1
 
 
-async def _slider_answer(tab: _Tab, shows: str) -> float:
+async def _slider_answer(tab: Tab, shows: str) -> float:
     for _ in range(2):
-        await tab.ws.send_str(json.dumps(["stdin", RIGHT]))
+        await tab.send(RIGHT)
         await asyncio.sleep(0.15)
     return await tab.key("\r", shows)
 
 
-async def _play(tab: _Tab, start_delay: float) -> list[float]:
+async def _play(tab: Tab, start_delay: float) -> list[float]:
     """:data:`KEYS_PER_TAB` answers of the mission, one every :data:`KEY_INTERVAL_S`: each site's Y/N (the
     search result appears; time_scale 0), Enter (the trust rating) and the rating's Enter (the next site)."""
     await asyncio.sleep(start_delay)
@@ -187,43 +157,21 @@ def _rss_mb(pids: list[int]) -> float:
 
 
 @contextlib.contextmanager
-def _serving(max_sessions: int) -> Iterator[tuple[subprocess.Popen, int]]:
+def _serving(max_sessions: int) -> Iterator[tuple[subprocess.Popen[bytes], int]]:
     """``trustgame serve`` of the default study without its search waits (they are not keypress cost) on a
     free loopback port, sessions in a temporary folder."""
-    exe = Path(sys.executable).parent / "trustgame"
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
     tmp = tempfile.mkdtemp(prefix="trustgame-bench-serve-")
-    study = Path(tmp) / "default_no_waits.toml"
-    text, n = re.subn(r"(?m)^time_scale\s*=.*$", "time_scale = 0.0", default_study_path().read_text(encoding="utf-8"))
-    if n != 1:
-        raise RuntimeError("the default study has no single 'time_scale =' line")
-    study.write_text(text, encoding="utf-8")
-    proc = subprocess.Popen([str(exe) if exe.is_file() else "trustgame", "serve", "--port", str(port),
-                             "--sessions-dir", str(Path(tmp) / "sessions"), "--study", str(study),
-                             "--max-sessions", str(max_sessions)],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 30
-        while True:
-            if proc.poll() is not None:
-                raise RuntimeError(f"trustgame serve exited with {proc.returncode}")
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise RuntimeError("trustgame serve did not start listening") from None
-                time.sleep(0.1)
-        yield proc, port
+        study = Path(tmp) / "default_no_waits.toml"
+        text, n = re.subn(r"(?m)^time_scale\s*=.*$", "time_scale = 0.0",
+                          default_study_path().read_text(encoding="utf-8"))
+        if n != 1:
+            raise RuntimeError("the default study has no single 'time_scale =' line")
+        study.write_text(text, encoding="utf-8")
+        with serve_process("--sessions-dir", str(Path(tmp) / "sessions"), "--study", str(study),
+                           "--max-sessions", str(max_sessions)) as served:
+            yield served
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
         shutil.rmtree(tmp, ignore_errors=True)
 
 
@@ -235,7 +183,7 @@ async def _measure() -> dict[str, float]:
     started = time.monotonic()
     with _serving(LEVELS[-1]) as (proc, port):
         async with aiohttp.ClientSession() as http:
-            tabs: list[_Tab] = []
+            tabs: list[Tab] = []
             try:
                 for level in LEVELS:
                     if time.monotonic() - started > TIME_BUDGET_S:

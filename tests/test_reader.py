@@ -129,6 +129,22 @@ def test_the_scanner_reads_again_only_what_changed(tmp_path, monkeypatch):
     assert scanner.scan().unreadable == () and str(a.path) not in scanner._cache
 
 
+def test_one_participants_sessions_are_found_from_the_folder_names_alone(tmp_path, monkeypatch):
+    a, b = _recorded(tmp_path, "P01"), _recorded(tmp_path, "P01")
+    _recorded(tmp_path, "P02"), _recorded(tmp_path, "P01", mode="sim")
+    odd = _hand_made(tmp_path, "copied by hand", {"participant_id": "P01", "created_utc": "2099-01-01T00:00:00Z"})
+    _hand_made(tmp_path, "20250101T000000Z_P01_abcdef", "{")  # unreadable: not a session to count
+    _hand_made(tmp_path, ".trash", {"participant_id": "P01"})
+    reads = []
+    real_read = reader.read_session
+    monkeypatch.setattr(reader, "read_session", lambda folder: reads.append(Path(folder).name) or real_read(folder))
+    found = reader.participant_sessions(tmp_path, "real", "P01")
+    assert [s.path for s in found] == [a.path, b.path, odd]  # oldest first; a folder of any name is read
+    assert sorted(reads) == sorted([a.path.name, b.path.name, odd.name, "20250101T000000Z_P01_abcdef"])
+    assert reader.participant_sessions(tmp_path, "real", "P03") == []
+    assert reader.participant_sessions(tmp_path / "nowhere", "real", "P01") == []
+
+
 def test_the_event_log_is_followed_as_it_grows_and_a_line_being_written_waits(tmp_path):
     rec = _recorded(tmp_path)
     rec.append_event("consent", value=True)

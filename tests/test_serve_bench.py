@@ -38,3 +38,9 @@ def test_one_served_tab_turns_pages_and_is_measured(monkeypatch) -> None:
     assert 20 < figures["serve_mb_per_participant"] < 1000  # one game process: tens of MB, not a stray number
     assert figures["serve_cpu_ms_per_key"] > 0 and not math.isnan(figures["serve_cpu_ms_per_key"])
     assert figures["serve_participants"] in (0.0, 1.0)  # 1 when the page turns stayed under 100 ms
+
+
+def test_the_panel_page_figure_times_a_real_panel_page(monkeypatch) -> None:
+    monkeypatch.setattr(serve_bench, "PANEL_SESSIONS", 5)
+    ms = serve_bench.serve_panel_page_ms_500(quick=True)
+    assert 0 < ms < 10_000

@@ -18,7 +18,7 @@ import pytest
 
 import scripted
 from studies import study_file_with
-from test_serve import Tab, serving, wait_until
+from test_serve import Tab, free_port, serving, wait_until
 from trustgame.study.config import load_study
 from trustgame.study.protocol import Protocol
 from trustgame.study.recruitment import Handoff
@@ -180,6 +180,47 @@ async def test_a_completed_participant_is_refused_politely_with_their_completion
     assert status == 403 and ws_url is None
     assert "You have already completed this study" in page and "Your completion code: C0DE42" in page
     assert len(sessions_of(tmp_path)) == 1
+
+
+async def test_a_panel_link_reads_only_its_participants_sessions_and_sees_each_change(tmp_path, monkeypatch) -> None:
+    """The page read every session folder's session.json on each panel link (and again for its websocket):
+    1.1 s with 500 sessions, on the event loop that relays every participant's keys. Now it reads only
+    the participant's own folders, afresh each time, so a new session or a status change shows at once."""
+    from aiohttp import web
+
+    import trustgame.study.reader as reader
+    from trustgame.bench import session_folders
+    from trustgame.remote.serve import make_server
+    from trustgame.remote.textual_serve_compat import web_app
+
+    sessions = tmp_path / "sessions"
+    session_folders(sessions, 40)  # other participants' sessions
+    study = load_study(study_file_with(tmp_path, PANEL))
+    reads: list[str] = []
+    real_read = reader.read_session
+    monkeypatch.setattr(reader, "read_session", lambda folder: reads.append(str(folder)) or real_read(folder))
+    port = free_port()
+    runner = web.AppRunner(await web_app(make_server("true", port=port, study=study, sessions_root=sessions)))
+    await runner.setup()
+    await web.TCPSite(runner, "127.0.0.1", port).start()
+    try:
+        async with aiohttp.ClientSession() as http:
+            host = f"127.0.0.1:{port}"
+            assert (await open_link(http, host, f"PROLIFIC_PID={PID}"))[0] == 200
+            assert reads == []  # none of the 40 others' files
+            record = study.recruitment.participant({"PROLIFIC_PID": PID})[1]
+            proto = Protocol.start(study, sessions, PID, "real", recruitment=record)  # a new session …
+            reads.clear()  # (starting it read the others: counterbalancing)
+            assert (await open_link(http, host, f"PROLIFIC_PID={PID}"))[0] == 200  # … in progress: resumable
+            assert reads == [str(proto.session_dir)]
+            scripted.play(proto)  # … completed: the next page knows
+            proto.close()
+            reads.clear()
+            status, page, _ = await open_link(http, host, f"PROLIFIC_PID={PID}")
+            assert status == 403 and "You have already completed this study" in page
+            assert reads == [str(proto.session_dir)]
+    finally:
+        await runner.cleanup()
 
 
 def test_check_says_what_a_panel_link_does_and_what_goes_back(tmp_path, capsys) -> None:

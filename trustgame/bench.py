@@ -94,7 +94,7 @@ def batch_missions_per_s(quick: bool) -> float:
     return 3 * n / best
 
 
-def _session_folders(root, n: int) -> None:
+def session_folders(root, n: int) -> None:
     """``n`` copies of one real session folder (default study, its 3 missions' layouts) under root/real."""
     import shutil
 
@@ -115,7 +115,7 @@ def _reader_ms(kind: str, quick: bool) -> float:
     from trustgame.study.reader import SessionScanner, read_event_log
 
     with tempfile.TemporaryDirectory(prefix="trustgame-bench-") as tmp:
-        _session_folders(Path(tmp), 300)
+        session_folders(Path(tmp), 300)
         scanner = SessionScanner(tmp)
         folders = [s.path for s in scanner.scan().sessions]
         ends = {f: read_event_log(f).end for f in folders}

@@ -17,6 +17,10 @@ largest level that held the limit (0: not even one participant did).
 the CPU time the tabs' game processes spent per answer at the first level, less what they use idle (a
 busy machine distorts it little). All are skipped by ``bench --quick`` (each tab is a whole Python
 process: tens of seconds of CPU).
+
+``serve_panel_page_ms_500``: a recruitment-panel link's page (which checks that the participant has not
+taken part already) with :data:`PANEL_SESSIONS` sessions on disk, served in this process; serve's event
+loop, which relays every participant's keys, is busy that long.
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from trustgame.bench import register
-from trustgame.remote.serve_process import Tab as BrowserTab, serve_process
+from trustgame.remote.serve_process import Tab as BrowserTab, free_port, serve_process
 from trustgame.resources import default_study_path
 
 KEYPRESS_LIMIT_MS = 100.0
@@ -48,6 +52,7 @@ MEMORY_TABS = 4
 TIME_BUDGET_S = 240.0
 IDLE_S = 3.0
 RIGHT = "\x1b[C"
+PANEL_SESSIONS = 500
 _results: dict[str, float] = {}
 
 
@@ -244,3 +249,48 @@ def serve_keypress_ms_p95_one(quick: bool) -> float | None:
 def serve_participants(quick: bool) -> float | None:
     """Concurrent served participants with keypress → screen under 100 ms (95th percentile)."""
     return None if quick else _figures()["serve_participants"]
+
+
+async def _panel_page_ms(reps: int) -> float:
+    import io
+
+    import aiohttp
+    from aiohttp import web
+    from rich.console import Console
+
+    from trustgame.bench import session_folders
+    from trustgame.remote.serve import make_server
+    from trustgame.remote.textual_serve_compat import web_app
+    from trustgame.study.config import load_study
+
+    with tempfile.TemporaryDirectory(prefix="trustgame-bench-panel-") as tmp:
+        sessions = Path(tmp) / "sessions"
+        session_folders(sessions, PANEL_SESSIONS)
+        path = Path(tmp) / "panel_study.toml"
+        path.write_text(default_study_path().read_text(encoding="utf-8") + '\n[recruitment]\npreset = "prolific"\n',
+                        encoding="utf-8")
+        port = free_port()
+        server = make_server("true", port=port, study=load_study(path), sessions_root=sessions)
+        server.console = Console(file=io.StringIO())  # not textual-serve's banner among the figures
+        runner = web.AppRunner(await web_app(server))
+        await runner.setup()
+        await web.TCPSite(runner, "127.0.0.1", port).start()
+        times = []
+        try:
+            async with aiohttp.ClientSession() as http:
+                for n in range(reps + 1):  # the first one compiles the page template: left out
+                    t = time.perf_counter()
+                    async with http.get(f"http://127.0.0.1:{port}/?PROLIFIC_PID=new{n:04d}") as resp:
+                        await resp.read()
+                        if resp.status != 200:
+                            raise RuntimeError(f"the panel page answered {resp.status}")
+                    times.append(1e3 * (time.perf_counter() - t))
+        finally:
+            await runner.cleanup()
+    return statistics.median(times[1:])
+
+
+@register("serve_panel_page_ms_500")
+def serve_panel_page_ms_500(quick: bool) -> float:
+    """A recruitment-panel link's page with 500 sessions on disk, ms (median)."""
+    return asyncio.run(_panel_page_ms(3 if quick else 15))

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from trustgame.study.config import StudyConfig
-from trustgame.study.reader import iter_sessions
+from trustgame.study.reader import participant_sessions
 from trustgame.study.ui_text import UIText, default_ui_text
 
 DEFAULT_HOST = "127.0.0.1"
@@ -157,8 +157,9 @@ def make_server(command: str, *, host: str = DEFAULT_HOST, port: int = DEFAULT_P
             if allowed_ids is not None and participant_id not in allowed_ids:
                 self.brake.ledger.record(address, time.monotonic())
                 return wording("entry.not_listed")
-            taken = [] if run_mode != "real" else [s for s in iter_sessions(sessions_root or ".", (run_mode,))
-                     if s.participant_id == participant_id and s.status != "in_progress"]
+            taken = [] if run_mode != "real" else [
+                s for s in participant_sessions(sessions_root or ".", run_mode, participant_id)
+                if s.status != "in_progress"]
             if taken:  # completed, withdrawn or aborted: a real ID takes part once
                 done = taken[-1].status == "completed"
                 message = wording("page.completed" if done else "page.taken_part")

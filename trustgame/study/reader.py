@@ -427,6 +427,31 @@ def iter_sessions(sessions_root: Path | str, run_modes: Iterable[str] = RUN_MODE
     return list(scan_sessions(sessions_root, run_modes).sessions)
 
 
+def participant_sessions(sessions_root: Path | str, run_mode: str, participant_id: str) -> list[SessionInfo]:
+    """``participant_id``'s readable sessions under ``sessions_root/<run_mode>/``, oldest first.
+
+    Only the folders named after the participant are read (and any folder not named like a session
+    folder, in case), so the look-up costs one directory listing however many sessions there are, and,
+    reading the files each time, it is never out of date. A session folder named after someone else is
+    not theirs (``trustgame verify`` reports a session.json that says otherwise as tampered with)."""
+    try:
+        entries = list(os.scandir(Path(sessions_root) / run_mode))
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+    found = []
+    for entry in entries:
+        named = folder_participant(entry.name)
+        if entry.name.startswith(".") or (named is not None and named != participant_id) or not entry.is_dir():
+            continue
+        try:
+            info = read_session(entry.path)
+        except SessionReadError:
+            continue
+        if info.participant_id == participant_id:
+            found.append(info)
+    return sorted(found, key=lambda s: s.sort_key)
+
+
 # -- events.jsonl ---------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)

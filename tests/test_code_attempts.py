@@ -35,6 +35,19 @@ def test_the_ledger_counts_every_wrong_code_of_an_address_as_it_is_typed() -> No
     assert ledger.wait_s("10.0.0.1", now=111.0 + code_attempts.FORGET_AFTER_S + 1) == 0.0
 
 
+def test_after_a_wrong_code_an_address_checks_one_code_at_a_time() -> None:
+    """Tabs opened at once and typing at the same moment must not each have a code checked per delay."""
+    ledger = WrongCodeLedger()
+    assert ledger.attempt("10.0.0.1", now=0.0) == 0.0 and ledger.attempt("10.0.0.1", now=0.0) == 0.0  # no wrong yet
+    ledger.record("10.0.0.1", now=0.0)
+    assert ledger.attempt("10.0.0.1", now=0.5) == 0.5  # the first wrong code's second
+    assert ledger.attempt("10.0.0.1", now=1.0) == 0.0  # one tab checks its code now …
+    assert ledger.attempt("10.0.0.1", now=1.0) == code_attempts.CHECK_S  # … the others wait until it is counted
+    assert ledger.record("10.0.0.1", now=1.25) == 2 and ledger.wait_s("10.0.0.1", now=1.25) == 2.0
+    assert ledger.attempt("10.0.0.1", now=3.25) == 0.0  # (a right code is not reported: the hold just ends)
+    assert ledger.attempt("10.0.0.1", now=3.25 + code_attempts.CHECK_S) == 0.0
+
+
 def test_the_ledger_remembers_a_bounded_number_of_addresses() -> None:
     """An attacker cycling addresses must not grow the server's memory without bound."""
     ledger = WrongCodeLedger()

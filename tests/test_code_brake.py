@@ -14,11 +14,11 @@ def test_a_request_counts_for_the_address_of_a_running_tab_only() -> None:
     service = BrakeService()
     one, two = service.open_tab("203.0.113.9"), service.open_tab("203.0.113.9")
     other = service.open_tab("198.51.100.1")
-    assert service.answer(f"{one} wait", now=10.0) == "0 0.000"
+    assert service.answer(f"{one} try", now=10.0) == "0 0.000"
     assert service.answer(f"{one} wrong", now=10.0) == "1 1.000"
     assert service.answer(f"{two} wrong", now=10.5) == "2 2.000"  # another tab of the address counts on
-    assert service.answer(f"{one} wait", now=11.5) == "2 1.000"
-    assert service.answer(f"{other} wait", now=11.5) == "0 0.000"
+    assert service.answer(f"{one} try", now=11.5) == "2 1.000"
+    assert service.answer(f"{other} try", now=11.5) == "0 0.000"
     service.close_tab(one)
     assert service.answer(f"{one} wrong", now=12.0) == ""  # a closed tab's token counts nothing
     assert service.answer("made-up wrong", now=12.0) == "" and service.answer(f"{two} reset", now=12.0) == ""

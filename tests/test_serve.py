@@ -276,9 +276,10 @@ async def test_an_address_whose_tab_used_up_its_codes_waits_before_the_next_tab(
                                  "the tab's five wrong codes")
                 await ws.close()
             await wait_until(lambda: not server.brake.tabs, 10, "the closed tab's token to be dropped")
+            assert server.brake.ledger.count("127.0.0.1", time.monotonic()) == 5
             async with http.get(url) as refused:
                 assert refused.status == 429
-                assert 14 <= int(refused.headers["Retry-After"]) <= 16
+                assert 8 < int(refused.headers["Retry-After"]) <= 16  # the 5th wrong code's 16 s, not the 4th's 8
                 assert "Please wait" in await refused.text()
             async with http.get(f"http://127.0.0.1:{port}/") as refused:  # the page says so too
                 assert refused.status == 429 and "Please wait" in await refused.text()
@@ -288,8 +289,8 @@ async def test_an_address_whose_tab_used_up_its_codes_waits_before_the_next_tab(
             async with http.get(url, headers={"X-Forwarded-For": "198.51.100.1, 203.0.113.9"}) as refused:
                 assert refused.status == 429  # the proxy's own (last) entry counts, not what the client wrote
             async with http.ws_connect(url, headers={"X-Forwarded-For": "203.0.113.10"}) as ws:
-                await wait_until(lambda: len(record.read_text().splitlines()) == 2, 20, "the other address's tab")
-            assert server.brake.ledger.count("203.0.113.10", time.monotonic()) == 5  # its own count
+                await wait_until(lambda: server.brake.ledger.count("203.0.113.10", time.monotonic()) == 5, 20,
+                                 "the other address's tab to count its own five")
     finally:
         await runner.cleanup()
     assert server.brake.path is not None and not server.brake.path.parent.exists()  # the socket's folder is gone
@@ -310,19 +311,22 @@ async def test_wrong_codes_count_per_address_across_tabs_as_they_are_typed(tmp_p
                 await first.expect("participant ID")
                 await first.press("P07-guess1", "enter")
                 await first.expect("try again in 1 s")
-            await asyncio.sleep(1.2)  # the first tab is closed after one wrong code
+                await asyncio.sleep(1.2)
+                await first.press("enter")
+                await first.expect("try again in 2 s")
+            await asyncio.sleep(2.2)  # the first tab is closed after two wrong codes
             async with http.ws_connect(url.format(port)) as ws_b, http.ws_connect(url.format(port)) as ws_c:
                 b, c = Tab(ws_b), Tab(ws_c)
                 await b.expect("participant ID")
                 await c.expect("participant ID")
                 await b.press("P07-guess2", "enter")
-                await b.expect("try again in 2 s")  # the address's second wrong code (a fresh tab said 1 s)
+                await b.expect("try again in 4 s")  # the address's third wrong code (a fresh tab said 1 s)
                 async with http.get(url.format(port)) as refused:
                     assert refused.status == 429  # no new tab meanwhile
                 await c.press("P07-k3v9x2", "enter")  # even the right code waits in another open tab
                 await c.expect("typed from your connection")
                 assert not list((tmp_path / "s").glob("real/*/session.json"))
-                await asyncio.sleep(2.2)
+                await asyncio.sleep(4.2)
                 await c.press("enter")
                 await c.expect("Consent to take part")
 

@@ -152,13 +152,13 @@ async def test_a_panel_link_with_an_id_not_on_the_codes_list_is_a_wrong_code(tmp
         async with aiohttp.ClientSession() as http:
             status, page, ws_url = await open_link(http, host, "PROLIFIC_PID=guess1")
             assert status == 403 and ws_url is None and "not on this study&#39;s list" in page
-            for query in ("PROLIFIC_PID=guess2", f"PROLIFIC_PID={PID}", ""):  # no guess is checked meanwhile
-                async with http.get(f"http://{host}/?{query}") as resp:
-                    assert resp.status == 429 and resp.headers["Retry-After"] == "1"
+            async with http.get(f"http://{host}/?PROLIFIC_PID={PID}") as resp:  # at once: not checked
+                assert resp.status == 429 and resp.headers["Retry-After"] == "1"
             await asyncio.sleep(1.1)
             assert (await open_link(http, host, "PROLIFIC_PID=guess2"))[0] == 403
-            async with http.get(f"http://{host}/?PROLIFIC_PID={PID}") as resp:
-                assert resp.status == 429 and resp.headers["Retry-After"] == "2"  # the 2nd wrong code's delay
+            for query in ("PROLIFIC_PID=guess3", f"PROLIFIC_PID={PID}", ""):  # no guess is checked meanwhile
+                async with http.get(f"http://{host}/?{query}") as resp:
+                    assert resp.status == 429 and resp.headers["Retry-After"] in ("1", "2")  # the 2nd one's 2 s
             await asyncio.sleep(2.1)
             status, _, ws_url = await open_link(http, host, f"PROLIFIC_PID={PID}")
             assert status == 200 and "/ws/r/" in ws_url

@@ -6,7 +6,7 @@ not reset or multiply the delays. So the server keeps the one :class:`WrongCodeL
 a Unix socket in a folder only its user can open (:class:`BrakeService`). Each tab is handed the socket
 and a random token that stands for the tab's address (never the address itself: it would be in the
 process list); its entry screen asks before it checks a code and reports each wrong one
-(:class:`BrakeClient`). One line each way: ``TOKEN wait`` or ``TOKEN wrong`` → ``COUNT WAIT_S``.
+(:class:`BrakeClient`). One line each way: ``TOKEN try`` or ``TOKEN wrong`` → ``COUNT WAIT_S``.
 
 If the server cannot be asked (it is gone, or took longer than :data:`TIMEOUT_S`), the tab counts on
 by itself from the last count the server gave: the brake of a single entry screen, never no brake.
@@ -67,10 +67,13 @@ class BrakeService:
         """The reply to one request line (``""`` for a token that is no running tab's, or a bad request)."""
         token, _, verb = request.strip().partition(" ")
         address = self.tabs.get(token)
-        if address is None or verb not in ("wait", "wrong"):
+        if address is None or verb not in ("try", "wrong"):
             return ""
-        count = self.ledger.record(address, now) if verb == "wrong" else self.ledger.count(address, now)
-        return f"{count} {self.ledger.wait_s(address, now):.3f}"
+        if verb == "wrong":
+            count, wait = self.ledger.record(address, now), self.ledger.wait_s(address, now)
+        else:
+            wait, count = self.ledger.attempt(address, now), self.ledger.count(address, now)
+        return f"{count} {wait:.3f}"
 
     async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         with contextlib.suppress(OSError, ValueError, asyncio.IncompleteReadError, asyncio.LimitOverrunError):
@@ -90,7 +93,7 @@ class BrakeClient:
         self.count = 0
 
     def wait_s(self) -> float:
-        reply = self._ask("wait")
+        reply = self._ask("try")
         return reply[1] if reply else 0.0
 
     def wrong(self) -> int:

@@ -33,6 +33,8 @@ FIRST_DELAY_S = 1.0
 MAX_DELAY_S = 600.0
 FORGET_AFTER_S = 3600.0
 """An address with no wrong code for an hour starts afresh (a lab's shared address is not punished all day)."""
+CHECK_S = 1.0
+"""How long a tab may take to check a code and report it wrong, while the address's other tabs wait."""
 MAX_ADDRESSES = 10_000
 """Addresses the ledger remembers at most (2.5 MB of IPv6 keys, measured with tracemalloc); beyond, the one longest without a wrong code is
 forgotten first. An attacker cycling addresses gains nothing by it: each new address has a fresh count anyway."""
@@ -65,17 +67,29 @@ class WrongCodeLedger:
     at most :data:`MAX_ADDRESSES` addresses."""
 
     max_addresses: int = MAX_ADDRESSES
-    wrong: OrderedDict[str, tuple[int, float]] = field(default_factory=OrderedDict)
-    """address key → (wrong codes so far, when the last one was typed); oldest last wrong code first."""
+    wrong: OrderedDict[str, tuple[int, float, float]] = field(default_factory=OrderedDict)
+    """address key → (wrong codes so far, when the last one was typed, until when a code is being
+    checked); oldest last wrong code first."""
 
     def record(self, address: str, now: float) -> int:
         """A wrong code from ``address``; the address's wrong codes so far, this one included."""
         key = address_key(address)
         count = self._current(key, now)[0] + 1
-        self.wrong[key] = (count, now)
+        self.wrong[key] = (count, now, 0.0)
         self.wrong.move_to_end(key)
         self._forget(now)
         return count
+
+    def attempt(self, address: str, now: float) -> float:
+        """A tab of ``address`` is about to check a code: how long it must wait first (0 = check now).
+        At 0, an address that has typed wrong codes checks one code at a time: other tabs wait until this
+        one is counted (at most :data:`CHECK_S`), or tabs opened at once would each check a code per delay."""
+        wait = self.wait_s(address, now)
+        key = address_key(address)
+        if wait <= 0 and key in self.wrong:
+            count, since, _ = self.wrong[key]
+            self.wrong[key] = (count, since, now + CHECK_S)
+        return wait
 
     def count(self, address: str, now: float) -> int:
         """Wrong codes ``address`` has typed so far (forgotten after an hour without one)."""
@@ -83,23 +97,23 @@ class WrongCodeLedger:
 
     def wait_s(self, address: str, now: float) -> float:
         """How long ``address`` must still wait before its next code is checked (0 = now)."""
-        count, since = self._current(address_key(address), now)
-        return max(0.0, since + wrong_code_delay(count) - now) if count else 0.0
+        count, since, checking = self._current(address_key(address), now)
+        return max(0.0, since + wrong_code_delay(count) - now, checking - now) if count else 0.0
 
     def __len__(self) -> int:
         return len(self.wrong)
 
-    def _current(self, key: str, now: float) -> tuple[int, float]:
-        count, since = self.wrong.get(key, (0, 0.0))
+    def _current(self, key: str, now: float) -> tuple[int, float, float]:
+        count, since, checking = self.wrong.get(key, (0, 0.0, 0.0))
         if count and now - since > FORGET_AFTER_S:
             del self.wrong[key]
-            return 0, 0.0
-        return count, since
+            return 0, 0.0, 0.0
+        return count, since, checking
 
     def _forget(self, now: float) -> None:
         """Drop the addresses an hour without a wrong code, and the oldest beyond :data:`max_addresses`."""
         while self.wrong:
-            key, (_, since) = next(iter(self.wrong.items()))
+            key, (_, since, _) = next(iter(self.wrong.items()))
             if now - since <= FORGET_AFTER_S and len(self.wrong) <= self.max_addresses:
                 return
             del self.wrong[key]
@@ -109,7 +123,8 @@ class CodeBrake(Protocol):
     """What the entry screen asks before it checks a code and after a wrong one."""
 
     def wait_s(self) -> float:
-        """Seconds before a code may be checked (another tab of the address typed a wrong one)."""
+        """Seconds before the code typed now may be checked (another tab of the address typed a wrong
+        one, or is checking one); at 0 the code must be checked now, and a wrong one counted."""
         ...
 
     def wrong(self) -> int:

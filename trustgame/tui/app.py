@@ -89,8 +89,8 @@ class TrustGameApp(App[None]):
                  allowed_ids: frozenset[str] | None = None, brake: CodeBrake | None = None) -> None:
         super().__init__()
         self.allowed_ids = allowed_ids  # entry screen: only these IDs may start or resume (None = any valid ID)
-        self.brake: CodeBrake = brake or LocalBrake()  # ``serve``'s counts the address's wrong codes in every tab
-        self.wrong_codes = 0  # codes refused so far (by the brake's count: under serve, the address's)
+        self.brake: CodeBrake = brake or LocalBrake()  # under ``serve``, one for all the address's tabs
+        self.wrong_codes = 0  # codes refused so far, by the brake's count (under ``serve``: the address's)
         self._wrong_here = 0  # … and on this entry screen (at most MAX_WRONG_CODES)
         self.protocol = protocol
         self.study = study if study is not None or protocol is None else protocol.study
@@ -172,7 +172,8 @@ class TrustGameApp(App[None]):
 
     def _held_by_brake(self) -> bool:
         """Must the entry screen wait before it checks a code (another tab from the participant's address
-        typed a wrong one)? Then it says so and waits, and the code is not checked: not even a right one."""
+        typed a wrong one, or is checking one)? Then it says so and waits, and the code is not checked: not
+        even a right one."""
         wait = self.brake.wait_s()
         if wait <= 0 or not isinstance(self.screen, EntryScreen):
             return False

@@ -165,3 +165,35 @@ def test_a_read_only_remount_mid_session_exits_2_with_the_message_from_the_cli(t
     lock = participants.acquire(sessions, "real", "F05")  # the lock left on the "read-only" disk is stale
     assert "stale lock" in lock.notice
     participants.release(lock)
+
+
+@pytest.mark.parametrize(("run_mode", "participant", "locked", "env", "advice"), [
+    ("pilot", "pilot_20261215_120000", False, {}, "run the same command again with --participant pilot_20261215_120000"),
+    ("real", "F06", False, {}, "run the same command again with --participant F06"),
+    ("real", "F06", True, {"SSH_CONNECTION": "10.0.0.5 50022 10.0.0.1 22"}, "the participant connects again"),
+    ("real", "F06", False, {"TEXTUAL_DRIVER": "textual.drivers.web_driver:WebDriver"}, "reloads the page"),
+], ids=["pilot-auto-named", "play", "ssh-locked", "browser"])
+async def test_the_screen_says_how_to_resume_in_each_mode(tmp_path, monkeypatch, run_mode, participant, locked, env,
+                                                          advice):
+    """"Run the same command again" would start a new session for an auto-named pilot: the screen names the
+    participant to resume, or says what the participant does in a browser or over SSH."""
+    for name in ("SSH_CONNECTION", "SSH_TTY", "SSH_CLIENT", "TEXTUAL_DRIVER"):
+        monkeypatch.delenv(name, raising=False)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    mode = UIMode(pilot=run_mode == "pilot", locked=locked, live_clock=False)
+    app = make_app(study=tiny_study(), sessions_root=tmp_path, participant_id=participant, run_mode=run_mode,
+                   mode=mode)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await _to_first_site(pilot, app)
+        _remount_read_only(monkeypatch, lock_too=False)
+        await pilot.press("y")
+        await pilot.pause()
+        assert _failure_shown(app)
+        text = " ".join(_on_screen(app).split())
+        assert advice in text, text
+        assert "run the same command again:" not in text
+        if locked:
+            app.handle_signal(signal.SIGHUP)
+        else:
+            await pilot.press("enter")

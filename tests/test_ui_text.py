@@ -166,11 +166,20 @@ async def test_no_untranslated_string_in_dialogs_searches_guards_and_refusals(tm
         app.start_session("P09")  # not on the list
         await pilot.pause()
         assert not english_left(rendered_lines(app.screen)), "not on the list"
-    app = PreviewApp(site, text=text, locked=True)
-    async with app.run_test(size=SIZE) as pilot:
-        app.push_screen(RecordingFailedScreen("ŕéåšöñ", None, app.mode))
-        await pilot.pause()
-        assert not english_left(rendered_lines(app.screen)), "recording failed"
+    for participant, env in ((None, {}), ("P01", {}), ("P01", {"SSH_CONNECTION": "10.0.0.5 50022 10.0.0.1 22"}),
+                             ("P01", {"TEXTUAL_DRIVER": "textual.drivers.web_driver:WebDriver"})):
+        with pytest.MonkeyPatch.context() as patch:  # how to resume depends on how the game was reached
+            for name in ("SSH_CONNECTION", "SSH_TTY", "SSH_CLIENT", "TEXTUAL_DRIVER"):
+                patch.delenv(name, raising=False)
+            for name, value in env.items():
+                patch.setenv(name, value)
+            app = PreviewApp(site, text=text, locked=True)
+            async with app.run_test(size=SIZE) as pilot:
+                failed = RecordingFailedScreen("ŕéåšöñ", None, app.mode, participant)
+                app.push_screen(failed)
+                await pilot.pause()
+                left = english_left(rendered_lines(app.screen), ("--participant P01",))
+                assert not left, f"recording failed ({participant}, {env}): {left}"
 
 
 def test_the_shipped_text_fills_every_entry_the_code_uses() -> None:
@@ -294,3 +303,17 @@ async def test_custom_response_keys_answer_the_site() -> None:
     async with app.run_test(size=SIZE) as pilot:
         await pilot.press("j")
         assert app.answers == [1]
+
+
+def test_a_session_stored_before_an_entry_existed_shows_the_shipped_wording_for_it() -> None:
+    """A resumed session keeps the UI text it stored; an entry added since (the recording-failure screen's
+    resume advice, the welcome-back notice) comes from the shipped text instead of stopping the game."""
+    shipped = default_ui_text()
+    old = UIText("en", {k: v for k, v in shipped.entries.items()
+                        if not k.startswith(("failure.resume", "welcome_back."))})
+    assert old("failure.resume_command", option="--participant P01") == shipped(
+        "failure.resume_command", option="--participant P01")
+    assert old("welcome_back.headline") == shipped("welcome_back.headline")
+    assert UIText("en", {**shipped.entries, "welcome_back.headline": "Hallo."})("welcome_back.headline") == "Hallo."
+    with pytest.raises(KeyError, match="no UI text entry 'site.nothing'"):
+        old("site.nothing")

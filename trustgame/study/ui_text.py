@@ -55,11 +55,15 @@ class UIText:
     """Read it, never change it (a plain dict, so that a study configuration pickles to worker processes)."""
 
     def __call__(self, entry: str, /, **values: Any) -> str:
-        """The entry ``entry`` with its placeholders filled in (``KeyError`` names an unknown entry)."""
-        try:
-            template = self.entries[entry]
-        except KeyError:
-            raise KeyError(f"no UI text entry {entry!r} (add it to assets/text/ui.toml)") from None
+        """The entry ``entry`` with its placeholders filled in (``KeyError`` names an unknown entry).
+
+        A session keeps the UI text it stored when it started; an entry added to the game since then is
+        shown in the shipped wording (a resumed session must not stop at a screen that is new to it)."""
+        template = self.entries.get(entry)
+        if template is None:
+            template = _shipped().entries.get(entry)
+        if template is None:
+            raise KeyError(f"no UI text entry {entry!r} (add it to assets/text/ui.toml)")
         return template.format(**values) if values else template
 
     def number(self, value: float, decimals: int = 1) -> str:
@@ -182,6 +186,11 @@ def merge(base: UIText, language: str | None, entries: Mapping[str, str]) -> UIT
 
 
 @functools.cache
+@functools.cache
+def _shipped() -> UIText:
+    return default_ui_text()
+
+
 def default_ui_text() -> UIText:
     """The shipped UI text (``assets/text/ui.toml``)."""
     path = assets_dir() / UI_TEXT_FILE

@@ -405,8 +405,9 @@ class TrustGameApp(App[None]):
                 self.protocol.close()  # never raises: a lock file it can't remove is stale for the next start
         finally:
             if first and not self.terminal_closed:
-                session_dir = self.protocol.session_dir if self.protocol is not None else None
-                self._present(RecordingFailedScreen(self.recording_failure, session_dir, self.mode))
+                proto = self.protocol
+                where, who = (proto.session_dir, proto.participant_id) if proto is not None else (None, None)
+                self._present(RecordingFailedScreen(self.recording_failure, where, self.mode, who))
 
     def _note_recording_failure(self, exc: StorageError) -> bool:
         """Keep (and log) the first failure's message; True if this was the first."""

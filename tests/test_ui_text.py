@@ -315,5 +315,5 @@ def test_a_session_stored_before_an_entry_existed_shows_the_shipped_wording_for_
         "failure.resume_command", option="--participant P01")
     assert old("welcome_back.headline") == shipped("welcome_back.headline")
     assert UIText("en", {**shipped.entries, "welcome_back.headline": "Hallo."})("welcome_back.headline") == "Hallo."
-    with pytest.raises(KeyError, match="no UI text entry 'site.nothing'"):
+    with pytest.raises(KeyError, match=r"no UI text entry 'site\.nothing'"):
         old("site.nothing")

@@ -3,6 +3,7 @@ the screen says so until then."""
 
 from __future__ import annotations
 
+import pytest
 from textual import events
 from textual.widgets import Button
 
@@ -94,3 +95,30 @@ async def test_tab_and_enter_arriving_together_agree() -> None:
         await pilot.pause()
         await pilot.pause()
         assert app.answers == [True]
+
+
+@pytest.mark.parametrize("pilot_mode", [False, True], ids=["participant", "pilot"])
+@pytest.mark.parametrize("size", [(80, 24), (160, 45)])
+async def test_the_footer_shows_scrolling_with_every_other_key_and_the_arrows_scroll(size, pilot_mode) -> None:
+    """The text must be read to its end before agreeing, so the footer names the keys that scroll it —
+    whether the text or a button has focus."""
+    app = PreviewApp(CONSENT, pilot=pilot_mode)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        footer = screen_lines(app)[-1]
+        for shown in ("↑↓ Scroll", "Tab Next button", "Enter Choose", *(("r ",) if pilot_mode else ())):
+            assert shown in footer, footer
+        body = app.screen.query_one("#body")
+        if body.max_scroll_y == 0:  # at 160×45 the text fits: nothing to scroll
+            return
+        await pilot.press("down", "down")
+        await pilot.pause()
+        assert body.scroll_y == 2
+        await pilot.press("tab")  # on a button, the arrows still scroll the text
+        await pilot.press("down")
+        await pilot.pause()
+        assert isinstance(app.focused, Button) and body.scroll_y == 3
+        assert "↑↓ Scroll" in screen_lines(app)[-1]
+        await pilot.press("up")
+        await pilot.pause()
+        assert body.scroll_y == 2

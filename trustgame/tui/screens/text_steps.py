@@ -46,7 +46,8 @@ class ConsentScreen(StepScreen):
 
     def key_bindings(self) -> list[Binding]:
         return [
-            Binding("down", "scroll_text('down')", self.t("consent.key_scroll"), key_display="↑↓"),
+            # priority: otherwise the focused text's own (hidden) Down binding is the one the footer shows
+            Binding("down", "scroll_text('down')", self.t("consent.key_scroll"), key_display="↑↓", priority=True),
             Binding("tab", "app.focus_next", self.t("consent.key_next"), key_display=self.key_display("tab"),
                     priority=True),
             # priority: the footer keeps showing it while a button (whose own Enter is hidden) has focus

@@ -161,3 +161,30 @@ async def test_participant_mode_builds_no_pilot_view() -> None:
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         assert app.screen.pilot_view is None and not app.screen.query(ResearcherPanel)
+
+
+@pytest.mark.parametrize("size", [(80, 24), (160, 45)])
+async def test_the_pilot_banner_says_when_the_pilot_plays_a_variant_and_which(tmp_path, size) -> None:
+    """A researcher looking at the screen knows the data come from a variant of the study (pilot with
+    --strategy / --missions / --sites / --set), and at a large size sees every override."""
+    from trustgame.study.config import load_study
+    from trustgame.study.overrides import Override
+
+    variant = load_study(None, [Override("study.strategies", ["adaptive_learner"]), Override("study.missions", 1),
+                                Override("model.n_sites", 10), Override("model.threats", 6),
+                                Override("model.robot_wh", 0.7)])
+    for study, expected in ((variant, "PILOT VARIANT"), (load_study(), "PILOT — data goes to sessions/pilot")):
+        app = make_app(study=study, sessions_root=tmp_path / "sessions", participant_id=f"pilot_{len(expected)}",
+                       run_mode="pilot", mode=UIMode(pilot=True, live_clock=False))
+        async with app.run_test(size=size) as pilot:
+            await pilot.pause()
+            top = rendered_lines(app.screen)[0]
+            banner = top[:top.index("╭")] if "╭" in top else top  # left of the docked researcher panel
+            assert banner.strip().startswith(expected), top
+            if study is variant:
+                shown = ", study.missions=1, model.n_sites=10, model.threats=6" if size[0] >= 160 else ""
+                assert f"(study.strategies=[\"adaptive_learner\"]{shown}" in banner, top
+                assert banner.rstrip().endswith("…"), top  # cut visibly (never under the panel)
+            else:
+                assert "VARIANT" not in top
+        app.protocol.close()

@@ -211,6 +211,9 @@ class TrustGameApp(App[None]):
             d = Path(self.protocol.session_dir)
             where = f"{d.parent.parent.name}/{d.parent.name}"
         banner = f"PILOT — data goes to {where}"
+        overrides = self.protocol.study.overrides if self.protocol is not None else ()
+        if overrides:  # first, so that a narrow banner still says it: the data are not the study's
+            banner = f"PILOT VARIANT ({', '.join(map(str, overrides))}) — data goes to {where}"
         if self._panel_auto_hidden:
             banner += f" · panel hidden (< {PANEL_DOCK_WIDTH} columns): r shows it"
         return banner

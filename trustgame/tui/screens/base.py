@@ -131,6 +131,7 @@ class StepScreen(Screen):
             return
         for banner in self.query("#pilot-banner").results(Static):
             banner.update(view.banner)
+            banner.set_class(view.panel_visible and not view.panel_overlay, "-beside-panel")
         for panel in self.query(ResearcherPanel):
             panel.display = view.panel_visible
             panel.set_class(view.panel_overlay, "-overlay")

@@ -95,6 +95,27 @@ def test_a_new_session_records_its_environment_and_a_resume_records_the_resuming
     assert json.loads((proto.session_dir / "session.json").read_text())["environment"]["transport"] == "ssh"
 
 
+@pytest.mark.parametrize(("value", "greys"), [(None, False), ("1", True), ("", True)])
+async def test_no_color_is_recorded_as_the_game_honoured_it(tmp_path, monkeypatch, value, greys):
+    """NO_COLOR changes what the participant saw (greys only): session.json says whether it was set, by
+    Textual's rule (set at all, even empty), and so does a resume's environment."""
+    monkeypatch.delenv("NO_COLOR", raising=False)
+    if value is not None:
+        monkeypatch.setenv("NO_COLOR", value)
+    assert environment.detect()["no_color"] is greys
+    proto = Protocol.start(tiny_study(3), tmp_path, "E4", "sim", order=0)
+    app = TrustGameApp(proto, mode=UIMode(live_clock=False))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert app.no_color is greys  # what the session records is what the game did
+    info = json.loads((proto.session_dir / "session.json").read_text())
+    assert info["environment"]["no_color"] is greys
+    monkeypatch.delenv("NO_COLOR", raising=False)
+    Protocol.start(tiny_study(3), tmp_path, "E4", "sim").close()
+    log = [json.loads(line) for line in (proto.session_dir / "events.jsonl").read_text().splitlines()]
+    assert [e["environment"]["no_color"] for e in log if e["kind"] == "resume"] == [False]
+
+
 async def test_the_first_terminal_size_is_in_session_json_and_every_later_one_an_event(tmp_path):
     study = tiny_study(3)
     proto = Protocol.start(study, tmp_path, "E2", "sim", order=0)

@@ -1,7 +1,7 @@
 """Where and with what a session was recorded: ``session.json``'s ``environment`` and ``versions``.
 
 A response time measured over SSH or in a browser includes the network's round trip, and a terminal's
-size and colours change what a participant saw, so every session records its transport, terminal and
+size and colours (``NO_COLOR``: greys only) change what a participant saw, so every session records its transport, terminal and
 software (the codebook's ``environment`` entry says what each field means). A resumed session may run
 elsewhere: its ``resume`` event carries the resuming process's environment, and every terminal size
 after the first is a ``resize`` event.
@@ -69,6 +69,7 @@ def detect(env: Mapping[str, str] | None = None) -> dict[str, Any]:
         "term": env.get("TERM"),
         "colorterm": env.get("COLORTERM"),
         "multiplexer": "tmux" if env.get("TMUX") else "screen" if env.get("STY") else None,
+        "no_color": "NO_COLOR" in env,  # Textual's rule: set at all, even empty, and it draws in greys
         "terminal_size": None,
         "platform": platform.platform(),
         "python": f"{platform.python_implementation()} {platform.python_version()}",

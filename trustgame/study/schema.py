@@ -408,6 +408,9 @@ ENVIRONMENT_FIELDS: dict[str, str] = {
     "term": "The TERM variable: the terminal type the game drew for (null when unset)",
     "colorterm": "The COLORTERM variable (truecolor / 24bit when set; SSH does not forward it; null when unset)",
     "multiplexer": "tmux or screen when the game ran inside one (TMUX / STY set), else null",
+    "no_color": ("true when the NO_COLOR variable was set (to anything, even empty: the rule of Textual, which then "
+                 "draws the game in greys only, whatever the study's [ui] theme), else false; absent (unknown) in "
+                 "sessions recorded before trustgame recorded it"),
     "terminal_size": ("[width, height] in characters when the session was first shown (null: never shown, e.g. "
                       "simulated); every later size is a resize event"),
     "platform": "The operating system (Python's platform.platform())",

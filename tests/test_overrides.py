@@ -110,13 +110,13 @@ def test_shortcuts_are_the_assignments_they_amount_to():
     assert validate_study(default_study_path(), shortcuts(raw, missions=4))[0].key_path == "study.missions"
 
 
-def test_a_variant_records_and_hashes_its_overrides_and_rebuilds_from_session_json():
+def test_a_variant_records_and_hashes_its_overrides_and_rebuilds_from_session_json(tmp_path):
     base = load_study()
     overrides = [parse_set("model.robot_wh=0.7"), parse_set("model.irl_prior=[2,2]")]
     variant = load_study(None, overrides)
     assert variant.variant and not base.variant
     assert variant.study_hash != base.study_hash
-    same_content = load_study(_write(variant_toml(None, overrides)))  # the same design as a file of its own
+    same_content = load_study(_write(tmp_path, variant_toml(None, overrides)))  # the same design as a file of its own
     assert same_content.model == variant.model
     assert same_content.study_hash != variant.study_hash  # the overrides are hashed too
     info = variant.session_info(0)
@@ -128,16 +128,14 @@ def test_a_variant_records_and_hashes_its_overrides_and_rebuilds_from_session_js
     assert base.to_dict().get("overrides") is None  # the study as written keeps its hash
 
 
-def _write(text: str) -> Path:
-    import tempfile
-
-    path = Path(tempfile.mkdtemp()) / "variant.toml"
+def _write(folder: Path, text: str) -> Path:
+    path = folder / "variant.toml"
     path.write_text(text, encoding="utf-8")
     return path
 
 
-def test_to_toml_writes_back_the_same_study():
-    assert load_study(_write(to_toml(raw_study()))).study_hash == load_study().study_hash
+def test_to_toml_writes_back_the_same_study(tmp_path):
+    assert load_study(_write(tmp_path, to_toml(raw_study()))).study_hash == load_study().study_hash
 
 
 def _session(root, study, k, status="completed", mode="real", pid="P1"):
@@ -256,17 +254,19 @@ def test_check_with_overrides_prints_the_resolved_design_and_the_overrides(capsy
 
 
 def test_print_config_is_the_study_file_the_overrides_amount_to(tmp_path, capsys, monkeypatch):
-    monkeypatch.chdir(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
     args = ["--strategy", "adaptive_learner", "--sites", "10", "--set", "model.irl_prior=[2,2]"]
     assert main(["pilot", *args, "--print-config"]) == 0
     text = capsys.readouterr().out
     assert text.startswith("# A variant of the study ") and "#   model.irl_prior = [2, 2]" in text
-    saved = load_study(_write(text))
+    saved = load_study(_write(tmp_path, text))
     variant = load_study(None, [*shortcuts(raw_study(), ["adaptive_learner"], None, 10), parse_set("model.irl_prior=[2,2]")])
     assert (saved.model, saved.strategies, saved.texts, saved.questionnaires) == (
         variant.model, variant.strategies, variant.texts, variant.questionnaires)
     assert not saved.variant  # a study file of its own
-    assert list(tmp_path.iterdir()) == []  # nothing played, nothing written
+    assert list(work.iterdir()) == []  # nothing played, nothing written
 
 
 def test_save_config_writes_a_valid_study_file_once_and_never_overwrites(tmp_path, capsys):

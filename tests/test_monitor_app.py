@@ -1,6 +1,12 @@
 """The monitor through ``App.run_test`` + Pilot, against participants' processes writing real session
-folders at the same time (``monitor_writer.py``, one subprocess each): rows and alerts appear within the
-2 s the monitor promises, a row opens the participant's live session view, and the monitor never writes."""
+folders at the same time (``monitor_writer.py``, one subprocess each): rows and alerts are on screen by
+the first poll that starts after the answer is on disk, a row opens the participant's live session view,
+and the monitor never writes.
+
+"Within 2 s" is that first poll (polls start at most 1 s apart: ``--interval`` refuses more, see
+``test_the_command_refuses_a_missing_folder_and_a_slow_interval``) plus one poll's cost (``trustgame
+bench``). It is asserted in polls, not in seconds: a loaded machine stretches seconds, never the count,
+and the short interval here only makes the polls come sooner."""
 
 from __future__ import annotations
 
@@ -9,7 +15,6 @@ import json
 import os
 import signal
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -17,14 +22,16 @@ import pytest
 from monitor_support import at, fingerprint, play, start
 from trustgame.cli import main
 from trustgame.monitor.app import MonitorApp
+from trustgame.monitor.model import Monitor
 from trustgame.monitor.options import MonitorOptions
 from trustgame.monitor.session_view import SessionScreen
 from trustgame.monitor.widgets import AlertList, SessionTable
 from trustgame.study import steps
 from trustgame.study.live import step_name
+from waiting import pause_until
 
 TESTS = Path(__file__).parent
-DEADLINE_S = 2.0
+INTERVAL_S = 0.2
 SIZE = (110, 32)
 
 
@@ -70,14 +77,32 @@ def cell(app: MonitorApp, participant: str, column: str) -> str | None:
     return None
 
 
-async def within(pilot, condition, deadline: float = DEADLINE_S) -> float:
-    """Seconds until ``condition()`` held on screen; fails after ``deadline``."""
-    started = time.monotonic()
-    while not condition():
-        if time.monotonic() - started > deadline:
-            pytest.fail(f"not on screen within {deadline} s")
-        await pilot.pause(0.05)
-    return time.monotonic() - started
+class CountedMonitor(Monitor):
+    """The real monitor, counting the polls it has started (the app counts those it has shown)."""
+
+    def __init__(self, options: MonitorOptions) -> None:
+        super().__init__(options)
+        self.started = 0
+
+    def poll(self):
+        self.started += 1
+        return super().poll()
+
+
+def monitor_app(root: Path, **options) -> MonitorApp:
+    chosen = MonitorOptions(root, interval_s=INTERVAL_S, **options)
+    return MonitorApp(chosen, CountedMonitor(chosen))
+
+
+async def within(pilot, condition) -> None:
+    """``condition()`` holds on screen by the time the first poll started after this call is shown.
+
+    Polls are shown in the order they start, so once ``app.polls`` passes the count started now, the
+    screen shows a folder read after everything written before this call."""
+    app = pilot.app
+    asked = app.monitor.started
+    await pause_until(pilot, lambda: condition() or app.polls > asked, timeout=60, what="the next poll")
+    assert condition(), f"not on screen after poll {app.polls} (the first poll after the change is {asked + 1})"
 
 
 def expected_step(reply: str) -> str:
@@ -86,19 +111,17 @@ def expected_step(reply: str) -> str:
     return place + step_name(key)
 
 
-async def test_rows_follow_each_answer_of_live_participants_within_two_seconds(tmp_path) -> None:
-    app = MonitorApp(MonitorOptions(tmp_path))
+async def test_rows_follow_each_answer_of_live_participants_by_the_next_poll(tmp_path) -> None:
+    app = monitor_app(tmp_path)
     async with app.run_test(size=SIZE) as pilot:
         first, second = await Writer.start(tmp_path, "L01", 0), await Writer.start(tmp_path, "L02", 1)
         try:
             await within(pilot, lambda: cell(app, "L01", "state") == "playing" and cell(app, "L02", "state") == "playing")
-            latencies = []
             for n in range(12):
                 writer, who = (first, "L01") if n % 3 else (second, "L02")
                 shown = expected_step(await writer.send("answer"))
-                latencies.append(await within(pilot, lambda w=who, s=shown: cell(app, w, "step") == s))
+                await within(pilot, lambda w=who, s=shown: cell(app, w, "step") == s)
             assert cell(app, "L01", "order") == "#0" and cell(app, "L02", "order") == "#1"
-            assert max(latencies) <= DEADLINE_S
             assert await first.send("withdraw") == "withdrawn"
             await within(pilot, lambda: any(a.rule == "withdrew" for a in app.screen.query_one(AlertList).alerts))
             assert cell(app, "L01", "state") == "! withdrawn" and cell(app, "L01", "step") == "–"
@@ -111,7 +134,7 @@ async def test_rows_follow_each_answer_of_live_participants_within_two_seconds(t
 
 
 async def test_a_participant_process_killed_mid_session_is_a_critical_alert(tmp_path) -> None:
-    app = MonitorApp(MonitorOptions(tmp_path))
+    app = monitor_app(tmp_path)
     async with app.run_test(size=SIZE) as pilot:
         writer = await Writer.start(tmp_path, "K01", 2)
         try:
@@ -128,7 +151,7 @@ async def test_a_participant_process_killed_mid_session_is_a_critical_alert(tmp_
 
 
 async def test_a_row_opens_the_participants_session_live_and_escape_returns(tmp_path) -> None:
-    app = MonitorApp(MonitorOptions(tmp_path))
+    app = monitor_app(tmp_path)
     async with app.run_test(size=(130, 40)) as pilot:
         writer = await Writer.start(tmp_path, "D01", 3)
         try:
@@ -137,7 +160,7 @@ async def test_a_row_opens_the_participants_session_live_and_escape_returns(tmp_
                 reply = await writer.send("answer")
             await within(pilot, lambda: cell(app, "D01", "step") == "M1 S3 choice")
             await pilot.press("enter")
-            await within(pilot, lambda: isinstance(app.screen, SessionScreen))
+            await pause_until(pilot, lambda: isinstance(app.screen, SessionScreen), what="the session view")
             screen = app.screen
             panel = str(screen.query_one("#now-panel").content)
             assert "agent: " in panel and "P(follow)" in panel and "why: " in panel
@@ -150,7 +173,8 @@ async def test_a_row_opens_the_participants_session_live_and_escape_returns(tmp_
             assert "mission 1, site 4" in str(screen.query_one("#now-panel").border_title)
             await pilot.press("left")  # the researcher looks back: the view stays there
             await writer.send("answer")
-            await pilot.pause(1.5)
+            asked = app.monitor.started
+            await pause_until(pilot, lambda: app.polls > asked + 1, what="two polls after the answer")
             assert screen.site.site == 3
             await pilot.press("escape")
             assert not isinstance(app.screen, SessionScreen)
@@ -174,14 +198,14 @@ async def test_the_monitor_never_writes_to_the_sessions_folder(tmp_path) -> None
         sessions.append(proto.session_dir)
     (tmp_path / "pilot").mkdir()
     before = fingerprint(tmp_path)
-    app = MonitorApp(MonitorOptions(tmp_path, run_modes=("real", "pilot", "sim")))
+    app = monitor_app(tmp_path, run_modes=("real", "pilot", "sim"))
     async with app.run_test(size=SIZE) as pilot:
         await within(pilot, lambda: app.snapshot is not None and len(app.snapshot.rows) == 3)
         for _ in range(3):
             await pilot.press("enter")
-            await within(pilot, lambda: isinstance(app.screen, SessionScreen))
+            await pause_until(pilot, lambda: isinstance(app.screen, SessionScreen), what="the session view")
             await pilot.press("r", "right", "tab", "r", "escape", "down")
-        await within(pilot, lambda: app.polls >= 4, deadline=6)
+        await pause_until(pilot, lambda: app.polls >= 4, what="4 polls")
     assert fingerprint(tmp_path) == before
 
 
@@ -205,7 +229,7 @@ async def test_enter_on_an_alert_opens_the_session_it_is_about(tmp_path) -> None
         play(proto, drv, stop)
         proto.suspend("test")  # a warning each: "A0's game stopped at …"
         proto.close()
-    app = MonitorApp(MonitorOptions(tmp_path))
+    app = monitor_app(tmp_path)
     async with app.run_test(size=SIZE) as pilot:
         await within(pilot, lambda: len(app.screen.query_one(AlertList).alerts) == 2)
         await pilot.press("tab")
@@ -215,7 +239,7 @@ async def test_enter_on_an_alert_opens_the_session_it_is_about(tmp_path) -> None
             await pilot.press("down")
         chosen = alerts.alerts[1]
         await pilot.press("enter")
-        await within(pilot, lambda: isinstance(app.screen, SessionScreen))
+        await pause_until(pilot, lambda: isinstance(app.screen, SessionScreen), what="the session view")
         wanted = app.snapshot.row(app.screen.key)
         assert wanted is not None and app.screen.key == chosen.session and wanted.participant in chosen.text
         assert f"{wanted.participant} · at the last site" in str(app.screen.query_one("#now-panel").border_title)

@@ -19,9 +19,9 @@ def test_readme_starts_with_the_two_commands():
     play, test = (body.strip() for _, body in first)
     assert play.startswith("python3 -m venv .venv") and play.endswith("trustgame pilot")
     assert "pip install ." in play
-    assert 'pip install ".[test]"' in test and test.endswith("-m pytest")
+    assert 'pip install ".[test]"' in test and test.endswith("-m pytest -n auto")
     ci = (ROOT / ".ci" / "run").read_text()
-    assert 'pip" install -q ".[test]"' in ci and "-m pytest" in ci
+    assert 'pip" install -q ".[test]"' in ci and re.search(r"-m pytest .*-n auto", ci)
 
 
 def test_readme_engine_example_runs():

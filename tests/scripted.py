@@ -33,6 +33,15 @@ def answer(step):
     return None
 
 
+def to_first_site(protocol):
+    """Answer everything before mission 1's first site (consent, instructions, practice, preference,
+    initial trust) without a screen: for the App tests about a site, whose way there
+    ``tests/test_tui_session.py`` plays by keyboard already."""
+    while not (isinstance(protocol.step, steps.Site) and not protocol.step.header.practice):
+        protocol.answer(answer(protocol.step))
+    return protocol
+
+
 def play(protocol, max_answers: int | None = None) -> int:
     n = 0
     while not protocol.finished and (max_answers is None or n < max_answers):

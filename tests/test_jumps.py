@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 import studies
+from scripted import to_first_site
 from trustgame.engine import sample_participants
 from trustgame.study import jumps, steps
 from trustgame.study.integrity import check_events, planned_keys
@@ -216,10 +217,9 @@ async def test_the_jump_keys_in_pilot_mode(tmp_path):
 
 async def test_participants_have_no_jump_keys(tmp_path):
     study = studies.tiny_study(N_SITES, threats=1)
-    app = make_app(study=study, sessions_root=tmp_path, participant_id="PJ3", run_mode="sim", mode=STILL)
+    proto = to_first_site(Protocol.start(study, tmp_path, "PJ3", "sim"))
+    app = make_app(proto, study=study, sessions_root=tmp_path, run_mode="sim", mode=STILL)
     async with app.run_test(size=(100, 30)) as pilot:
-        await _to_first_site(pilot, app)
-        await pilot.pause()
         assert "Jump" not in rendered_lines(app.screen)[-1]
         await pilot.press("ctrl+g", "ctrl+n", "ctrl+e")
         await pilot.pause()

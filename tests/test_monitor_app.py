@@ -169,12 +169,15 @@ async def test_a_row_opens_the_participants_session_live_and_escape_returns(tmp_
             for _ in range(3):  # the site's choice, outcome and rating: site 4 comes up
                 reply = await writer.send("answer")
             assert reply == 'at ["site", 1, 4]'
-            await within(pilot, lambda: screen.site is not None and screen.site.site == 4)
+            # the session view re-reads the session off the event loop once a poll shows it grew
+            await pause_until(pilot, lambda: screen.site is not None and screen.site.site == 4, what="site 4")
             assert "mission 1, site 4" in str(screen.query_one("#now-panel").border_title)
             await pilot.press("left")  # the researcher looks back: the view stays there
             await writer.send("answer")
             asked = app.monitor.started
-            await pause_until(pilot, lambda: app.polls > asked + 1, what="two polls after the answer")
+            def reread() -> bool:  # two polls shown (the one that saw the answer started the re-read), it done
+                return app.polls > asked + 1 and all(w.is_finished for w in app.workers if w.group == "reload")
+            await pause_until(pilot, reread, what="the session view to re-read the session after the answer")
             assert screen.site.site == 3
             await pilot.press("escape")
             assert not isinstance(app.screen, SessionScreen)

@@ -11,7 +11,7 @@ import json
 import pytest
 from textual.widgets import Label
 
-from scripted import read_rows
+from scripted import read_rows, to_first_site
 from studies import tiny_study
 from test_tui_session import play_step
 from trustgame.study import steps
@@ -39,7 +39,7 @@ def events(proto: Protocol, kind: str) -> list[dict]:
     return [e for e in map(json.loads, lines) if e["kind"] == kind]
 
 
-async def to_first_site(pilot, app: TrustGameApp) -> SiteScreen:
+async def play_to_first_site(pilot, app: TrustGameApp) -> SiteScreen:
     while not (isinstance(app.protocol.step, steps.Site) and not app.protocol.step.header.practice):
         await play_step(pilot, app)
     assert isinstance(app.screen, SiteScreen)
@@ -57,7 +57,7 @@ async def test_the_44_86_s_case_resize_keys_and_dialog_are_recorded_and_the_cloc
     proto = Protocol.start(tiny_study(3, threats=1), tmp_path, "T1", "sim", order=0, clock=now)
     app = TrustGameApp(proto, mode=STILL)
     async with app.run_test(size=(80, 24)) as pilot:
-        site = await to_first_site(pilot, app)
+        site = await play_to_first_site(pilot, app)
         clock = site.query_one("#top-right", Label)
         now.t += 5.5
         await pilot.resize_terminal(60, 20)
@@ -107,22 +107,32 @@ async def test_the_response_time_ends_at_the_key_press_not_when_the_app_handles_
     """A key Textual stamped 1 s before the App got to it (a busy moment) counts from its stamp."""
     from textual import events as tevents
 
+    from trustgame.tui.textual_compat import message_clock
+
     now = Clock()
-    proto = Protocol.start(tiny_study(3, threats=1), tmp_path, "T2", "sim", order=0, clock=now)
+    proto = to_first_site(Protocol.start(tiny_study(3, threats=1), tmp_path, "T2", "sim", order=0, clock=now))
     app = TrustGameApp(proto, mode=STILL)
     async with app.run_test(size=(80, 24)) as pilot:
-        site = await to_first_site(pilot, app)
+        site = app.screen
+        assert isinstance(site, SiteScreen)
         now.t += 3.0
         key = "y" if site.step.recommendation else "n"
         event = tevents.Key(key, key)
         event.time -= 1.0  # as if it had waited in the queue while the App was busy
         app.post_message(event)
-        await pilot.pause()
-        [choice] = [e for e in events(proto, "choice") if e["key"] == ["site", 1, 1]]
-        assert choice["rt_s"] == pytest.approx(2.0, abs=SMALL)
+        def choices() -> list[dict]:
+            return [e for e in events(proto, "choice") if e["key"] == ["site", 1, 1]]
+        await pause_until(pilot, choices, what="the choice")
+        queued = message_clock() - event.time  # ≥ the key's age when the App handled it (≥ 1 s)
+        [choice] = choices()
+        # the outcome screen up (its Continue focused) before the test closes the App
+        await pause_until(pilot, lambda: app.focused is not None and app.focused.id == "continue", what="the outcome")
+        # 3 s on the session clock less the key's age: 2 s, less however long this machine took to handle it
+        assert 3.0 - queued <= choice["rt_s"] <= 2.0
 
 
-async def test_a_window_too_small_from_the_start_interrupts_the_first_step(tmp_path):
+async def test_a_window_too_small_from_the_start_interrupts_the_first_step(tmp_path, monkeypatch):
+    monkeypatch.setattr(TrustGameApp, "_age", lambda self, event_time: 0.0)  # as in the 44.86 s case above
     now = Clock()
     proto = Protocol.start(tiny_study(3, threats=1), tmp_path, "T3", "sim", order=0, clock=now)
     app = TrustGameApp(proto, mode=STILL)
@@ -136,17 +146,18 @@ async def test_a_window_too_small_from_the_start_interrupts_the_first_step(tmp_p
         await play_step(pilot, app)  # consent
     [gap] = events(proto, "interruption")
     assert gap["cause"] == "too_small" and gap["step"] == ["consent"]
-    assert gap["duration_s"] == pytest.approx(7.0, abs=SMALL)
+    assert gap["duration_s"] == pytest.approx(7.0)
     [consent] = events(proto, "consent")
-    assert consent["rt_s"] == pytest.approx(8.0, abs=SMALL) and consent["interrupted_s"] == pytest.approx(7.0, abs=SMALL)
+    assert consent["rt_s"] == pytest.approx(8.0) and consent["interrupted_s"] == pytest.approx(7.0)
 
 
 async def test_the_live_site_clock_reads_the_session_clock_and_stands_still_under_the_dialog(tmp_path):
     now = Clock()
-    proto = Protocol.start(tiny_study(3, threats=1), tmp_path, "T4", "sim", order=0, clock=now)
+    proto = to_first_site(Protocol.start(tiny_study(3, threats=1), tmp_path, "T4", "sim", order=0, clock=now))
     app = TrustGameApp(proto, mode=UIMode(live_clock=True))
     async with app.run_test(size=(80, 24)) as pilot:
-        site = await to_first_site(pilot, app)
+        site = app.screen
+        assert isinstance(site, SiteScreen)
         clock = site.query_one("#top-right", Label)
         now.t += 65.5
         for _ in range(50):  # the once-a-second tick (≥ 1 s; slow CI: ≤ 5 s)
@@ -166,12 +177,13 @@ async def test_pilot_ctrl_z_stops_the_process(tmp_path, monkeypatch):
     from trustgame.tui.terminal import TerminalContinued
     from trustgame.tui.textual_compat import message_clock
 
-    app = make_app(study=tiny_study(3, threats=1), sessions_root=tmp_path, participant_id="R3", run_mode="pilot",
-                   mode=STILL)
+    study = tiny_study(3, threats=1)
+    app = make_app(to_first_site(Protocol.start(study, tmp_path, "R3", "pilot")), study=study, sessions_root=tmp_path,
+                   run_mode="pilot", mode=STILL)
     asked: list[bool] = []
     monkeypatch.setattr(TrustGameApp, "action_suspend_process", lambda self: asked.append(True))
     async with app.run_test(size=(100, 30)) as pilot:
-        await to_first_site(pilot, app)
+        assert isinstance(app.screen, SiteScreen)
         assert app.check_action("stop_process", ()) is True
         await pilot.press("ctrl+z")
         assert asked == [True]

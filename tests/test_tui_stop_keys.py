@@ -6,8 +6,8 @@ import json
 
 from textual.widgets import Button
 
+from scripted import to_first_site
 from studies import tiny_study
-from test_tui_session import play_step
 from trustgame.cli.play import _report
 from trustgame.study import steps
 from trustgame.study.protocol import Protocol
@@ -22,16 +22,17 @@ def events(session_dir, kind: str) -> list[dict]:
     return [e for e in map(json.loads, (session_dir / "events.jsonl").read_text().splitlines()) if e["kind"] == kind]
 
 
-async def to_first_site(pilot, app: TrustGameApp) -> None:
-    while not (isinstance(app.protocol.step, steps.Site) and not app.protocol.step.header.practice):
-        await play_step(pilot, app)
+def app_at_first_site(root, participant_id: str, run_mode: str, mode: UIMode = STILL) -> TrustGameApp:
+    """The App on mission 1's first site, the steps before it answered without a screen."""
+    study = tiny_study(3, threats=1)
+    protocol = to_first_site(Protocol.start(study, root, participant_id, run_mode))
+    return make_app(protocol, study=study, sessions_root=root, run_mode=run_mode, mode=mode)
 
 
 async def test_pilot_ctrl_c_offers_save_and_quit_which_leaves_the_session_resumable(tmp_path, capsys):
     study = tiny_study(3, threats=1)
-    app = make_app(study=study, sessions_root=tmp_path, participant_id="R1", run_mode="pilot", mode=STILL)
+    app = app_at_first_site(tmp_path, "R1", "pilot")
     async with app.run_test(size=(100, 30)) as pilot:
-        await to_first_site(pilot, app)
         await pilot.press("ctrl+c")
         dialog = app.screen
         assert isinstance(dialog, WithdrawDialog)
@@ -54,10 +55,8 @@ async def test_pilot_ctrl_c_offers_save_and_quit_which_leaves_the_session_resuma
 
 
 async def test_pilot_withdraw_still_withdraws(tmp_path):
-    app = make_app(study=tiny_study(3, threats=1), sessions_root=tmp_path, participant_id="R2", run_mode="pilot",
-                   mode=STILL)
+    app = app_at_first_site(tmp_path, "R2", "pilot")
     async with app.run_test(size=(100, 30)) as pilot:
-        await to_first_site(pilot, app)
         await pilot.press("ctrl+q")
         await pilot.click("#withdraw")
         await pilot.pause()
@@ -68,10 +67,8 @@ async def test_pilot_withdraw_still_withdraws(tmp_path):
 
 async def test_participants_get_no_save_and_quit_and_ctrl_z_does_nothing(tmp_path):
     for locked in (False, True):
-        app = make_app(study=tiny_study(3, threats=1), sessions_root=tmp_path / str(locked), participant_id="P1",
-                       run_mode="real", mode=UIMode(locked=locked, live_clock=False))
+        app = app_at_first_site(tmp_path / str(locked), "P1", "real", UIMode(locked=locked, live_clock=False))
         async with app.run_test(size=(80, 24)) as pilot:
-            await to_first_site(pilot, app)
             assert app.check_action("stop_process", ()) is False
             site = app.screen
             await pilot.press("ctrl+z")

@@ -8,10 +8,11 @@ in registers. Why not compiled everywhere: the live game needs one recommendatio
 pay numba's import (~0.5 s, ~90 MB of memory per process) or a first-run compilation, so
 :class:`~trustgame.engine.agents.Agent` runs the very same functions in the interpreter.
 
-Both ways give the same bits. The functions use only IEEE-754 basic operations (+ − × ÷, √, comparisons)
-and ``math.log``, and numba is never allowed fast-math: no reassociation, no fused multiply-add, so the
-compiled code performs exactly the interpreted operations (tested, like batch = single). Every function
-treats each row on its own, so a row also gives the same bits alone or inside any batch.
+Both ways give the same bits. The functions use only IEEE-754 basic operations (+ − × ÷, √, comparisons),
+integer operations and libm's ``log``/``exp``/``cos`` (the trust fit not even these: see its section), and
+numba is never allowed fast-math: no reassociation, no fused multiply-add, so the compiled code performs
+exactly the interpreted operations (tested, like batch = single). Every function treats each row on its
+own, so a row also gives the same bits alone or inside any batch.
 
 They are compiled with numba's ``error_model="numpy"``: a division does not test its divisor for zero
 (which would raise ``ZeroDivisionError`` as the interpreter does) but follows IEEE-754. No kernel divides
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import functools
 import math
+import struct
 import types
 from collections.abc import Callable
 from typing import Any, TypeAlias
@@ -38,15 +40,22 @@ FloatVec: TypeAlias = np.ndarray | list[float]
 several times faster than numpy scalars)."""
 FloatRows: TypeAlias = np.ndarray | list[list[float]]
 """(R, n) floats, the same two ways."""
-Sweep: TypeAlias = Callable[[FloatVec, FloatVec, FloatVec, FloatVec, FloatVec, int, int, np.ndarray, np.ndarray],
-                            float]
+IntVec: TypeAlias = np.ndarray | list[int]
+Sweep: TypeAlias = Callable[[IntVec, int, FloatRows, FloatRows, FloatRows, FloatRows, FloatRows, int, int, FloatVec,
+                             FloatVec, FloatVec, FloatRows, np.ndarray], None]
 
 _KERNELS: dict[str, dict[str, Any]] = {
+    "_log": {"inline": "always"},
     "_lgamma_digamma_trigamma": {"inline": "always"},
     "_sweep_derivs": {},
-    "_sweep_value": {},
     "_sweep_all": {},
+    "_sweep_derivs3": {},
+    "_sweep_all3": {},
+    "_sweep": {},
+    "_counts_move_together": {},
     "_newton_step": {},
+    "_candidate": {},
+    "_finish": {},
     "fit_rows": {},
     "plan_tail": {},
     "_q_no_robot": {"inline": "always"},
@@ -73,6 +82,7 @@ def compiled() -> types.SimpleNamespace:
     import numba
 
     namespace = dict(globals())  # the compiled functions call each other through this copy of the module
+    namespace.update(_bitcasts())
     for name, options in _KERNELS.items():
         fn = globals()[name]
         clone = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__, fn.__closure__)
@@ -82,6 +92,25 @@ def compiled() -> types.SimpleNamespace:
         except RuntimeError:  # no writable cache location (read-only install, no home): compile per process
             namespace[name] = numba.njit(cache=False, **_NJIT, **options)(clone)
     return types.SimpleNamespace(**{name: namespace[name] for name in _KERNELS})
+
+
+def _bitcasts() -> dict[str, Any]:
+    """The compiled ``_f64_bits`` / ``_bits_f64``: one register bitcast each (the interpreter packs bytes)."""
+    from llvmlite import ir
+    from numba import types as nb_types
+    from numba.extending import intrinsic
+
+    def bitcast(to: ir.Type, signature: Any) -> Any:
+        def typer(typingctx: Any, x: Any) -> tuple[Any, Callable[..., Any]]:
+            def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+                return builder.bitcast(args[0], to)
+
+            return signature, codegen
+
+        return intrinsic(typer)
+
+    return {"_f64_bits": bitcast(ir.IntType(64), nb_types.int64(nb_types.float64)),
+            "_bits_f64": bitcast(ir.DoubleType(), nb_types.float64(nb_types.int64))}
 
 
 def plan_tail(m: int, alpha: np.ndarray, beta: np.ndarray, ws: np.ndarray, wf: np.ndarray, base: np.ndarray,
@@ -123,116 +152,258 @@ def plan_tail(m: int, alpha: np.ndarray, beta: np.ndarray, ws: np.ndarray, wf: n
         v1[r] = v[1]
 
 
+# -- the trust fit (MODEL.md §3) -----------------------------------------------------------------------
+#
+# A sweep (one pass over a row's ratings for −ℓ and its derivatives) costs two special-function
+# evaluations per rating, and a refit needs about two sweeps, so the fit is most of a batch's work. The
+# sweep therefore runs across rows: rows in the inner loop, in blocks of ``_LANES``, with no branch that
+# depends on the data, so the compiler turns it into vector instructions (8 rows per AVX-512 operation).
+# That rules out libm's log (a call; a vector library's log rounds differently) and the data-dependent
+# recurrence loop of the special functions: both are replaced by branch-free basic operations below,
+# which the interpreter performs just the same. ``fit_rows`` advances all rows in rounds: each round
+# every unfinished row asks for one sweep (at its Newton iterate or line-search candidate), the sweeps are
+# done together, and each row's Newton / Armijo logic runs on its own — the same path a row alone takes.
+
 _LOG_2PI_HALF = 0.5 * math.log(2.0 * math.pi)
-_SHIFT = 8.0
-"""Arguments below this are shifted up by the recurrences first; the asymptotic series are then accurate to
-~1e-15 (ψ, ln Γ) and ~1e-13 relative (ψ₁)."""
+_MANTISSA = 0x000FFFFFFFFFFFFF
+_EXPONENT_ONE = 0x3FF0000000000000
+_SQRT2 = math.sqrt(2.0)
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_LG1, _LG2, _LG3, _LG4 = 6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01, 2.222219843214978396e-01
+_LG5, _LG6, _LG7 = 1.818357216161805012e-01, 1.531383769920937332e-01, 1.479819860511658591e-01
 
 
-def _lgamma_digamma_trigamma(x: float, need_lg: bool, need_derivs: bool) -> tuple[float, float, float]:
-    """(ln Γ(x), ψ(x), ψ₁(x)) for x > 0 from one logarithm (two when x < 8): recurrences up to x ≥ 8, then
-    the Stirling / asymptotic series, all sharing 1/x. Parts not asked for are returned as 0."""
-    lg_shift = 0.0
-    psi_shift = 0.0
-    tri_shift = 0.0
-    if x < _SHIFT:
-        prod = 1.0
-        while x < _SHIFT:
-            inv = 1.0 / x
-            psi_shift -= inv
-            tri_shift += inv * inv
-            prod *= x
-            x += 1.0
-        lg_shift = -math.log(prod) if need_lg else 0.0
-    lx = math.log(x)
-    inv = 1.0 / x
-    z = inv * inv
-    lg = psi = tri = 0.0
+def _f64_bits(x: float) -> int:
+    """The IEEE-754 bits of ``x`` as a signed 64-bit integer (compiled: a register bitcast, see ``_bitcasts``)."""
+    bits: int = struct.unpack("<q", struct.pack("<d", x))[0]
+    return bits
+
+
+def _bits_f64(bits: int) -> float:
+    """The float whose IEEE-754 bits are ``bits`` (the inverse of ``_f64_bits``)."""
+    x: float = struct.unpack("<d", struct.pack("<q", bits))[0]
+    return x
+
+
+def _log(x: float) -> float:
+    """ln x for a positive normal float from its exponent bits and basic operations, within 1 ulp of libm
+    (fdlibm's ``e_log.c``: x = 2ᵉ·m with m in [√2/2, √2), ln m = 2·atanh(f / (2 + f)) for f = m − 1)."""
+    bits = _f64_bits(x)
+    m = _bits_f64((bits & _MANTISSA) | _EXPONENT_ONE)
+    e = float((bits >> 52) - 1023)
+    big = m > _SQRT2
+    m = m * 0.5 if big else m
+    e = e + 1.0 if big else e
+    f = m - 1.0
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    r = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7))) + w * (_LG2 + w * (_LG4 + w * _LG6))
+    hfsq = 0.5 * f * f
+    return e * _LN2_HI - ((hfsq - (s * (hfsq + r) + e * _LN2_LO)) - f)
+
+
+def _lgamma_digamma_trigamma(x: float, need_lg: bool) -> tuple[float, float, float]:
+    """(ln Γ(x), ψ(x), ψ₁(x)) for 0 < x < 1e30 without a branch on x (ln Γ is 0 unless ``need_lg``).
+
+    x is always moved up by 8 with the recurrences, so the Stirling / asymptotic series at y = x + 8 ≥ 8
+    are accurate (~1e-15 for ψ and ln Γ, ~1e-13 relative for ψ₁). The eight shift terms 1/(x + i) are taken
+    in pairs (i, 7 − i), whose products are u, u + 6, u + 10, u + 12 with u = x·(x + 7), and one division
+    gives every reciprocal needed (1/y and the four 1/u): division is the slowest vector operation.
+    """
+    u0 = x * (x + 7.0)
+    u1 = u0 + 6.0
+    u2 = u0 + 10.0
+    u3 = u0 + 12.0
+    y = x + 8.0
+    p01 = u0 * u1
+    p23 = u2 * u3
+    p = p01 * p23  # Π_{i<8} (x + i)
+    inv = 1.0 / (p * y)
+    iy = p * inv
+    ip = y * inv
+    ly = _log(y)
+    z = iy * iy
+    lg = 0.0
     if need_lg:
-        lg = (x - 0.5) * lx - x + _LOG_2PI_HALF + inv * (
-            1.0 / 12 - z * (1.0 / 360 - z * (1.0 / 1260 - z * (1.0 / 1680 - z * (1.0 / 1188 - z * (691.0 / 360360))))))
-    if need_derivs:
-        psi = lx - 0.5 * inv - z * (
-            1.0 / 12 - z * (1.0 / 120 - z * (1.0 / 252 - z * (1.0 / 240 - z * (1.0 / 132 - z * (691.0 / 32760))))))
-        tri = inv + 0.5 * z + inv * z * (
-            1.0 / 6 - z * (1.0 / 30 - z * (1.0 / 42 - z * (1.0 / 30 - z * (5.0 / 66 - z * (691.0 / 2730))))))
-    return lg + lg_shift, psi + psi_shift, tri + tri_shift
+        lg = (y - 0.5) * ly - y + _LOG_2PI_HALF + iy * (
+            1.0 / 12 - z * (1.0 / 360 - z * (1.0 / 1260 - z * (1.0 / 1680 - z * (1.0 / 1188 - z * (691.0 / 360360)))))
+        ) - _log(p)
+    q23 = p23 * ip  # 1 / (u0·u1)
+    q01 = p01 * ip  # 1 / (u2·u3)
+    r0 = u1 * q23
+    r1 = u0 * q23
+    r2 = u3 * q01
+    r3 = u2 * q01
+    t = 2.0 * x + 7.0  # (x + i) + (x + 7 − i): 1/(x+i) + 1/(x+7−i) = t/u, their squares t²/u² − 2/u
+    rs = (r0 + r1) + (r2 + r3)
+    psi = ly - 0.5 * iy - z * (
+        1.0 / 12 - z * (1.0 / 120 - z * (1.0 / 252 - z * (1.0 / 240 - z * (1.0 / 132 - z * (691.0 / 32760)))))
+    ) - t * rs
+    tri = iy + 0.5 * z + iy * z * (
+        1.0 / 6 - z * (1.0 / 30 - z * (1.0 / 42 - z * (1.0 / 30 - z * (5.0 / 66 - z * (691.0 / 2730)))))
+    ) + ((t * t) * ((r0 * r0 + r1 * r1) + (r2 * r2 + r3 * r3)) - 2.0 * rs)
+    return lg, psi, tri
 
 
-def _make_sweep(need_f: bool, need_derivs: bool) -> Sweep:
+_LANES = 32
+"""Rows per block of a sweep: the block's ratings (4 × k × 32 floats) and sums stay in the L1 cache."""
+_W_F, _W_G, _W_H = 0, 1, 5
+"""Slots (each ``_LANES`` wide) of a block's working array: −ℓ, the gradient (4), the Hessian's ten sums
+(αα, ββ, αβ, αα·s, ββ·f, αβ·s, αβ·f, αα·s², ββ·f², αβ·s·f); ln Γ, ψ, ψ₁ of the current α and β; the
+block's θ (4); then, for one rating, the arguments of its evaluations (α + β, the side that changed, and
+β when both did) and their ln Γ, ψ, ψ₁."""
+_W_LGA, _W_PA, _W_TA, _W_LGB, _W_PB, _W_TB, _W_TH = 15, 16, 17, 18, 19, 20, 21
+_W_X, _W_ELG, _W_EP, _W_ET = 25, 28, 31, 34
+_W_SLOTS = 37
+
+
+def _make_sweep(need_f: bool, three: bool) -> Sweep:
     """A sweep specialised to what it computes (the flags are constants to the compiler)."""
 
-    def sweep(th: FloatVec, lt: FloatVec, l1t: FloatVec, ns: FloatVec, nf: FloatVec, k_from: int, k_to: int,
-              g: np.ndarray, h: np.ndarray) -> float:
-        """−ℓ over ratings ``k_from``..``k_to − 1`` of one row at θ (if ``need_f``, else 0), with its gradient
-        ``g`` (4) and Hessian ``h`` (4×4) written in place (if ``need_derivs``). A Newton step needs only the
-        derivatives; −ℓ (the ln Γ terms) only when a step has to be checked.
+    def sweep(rows: IntVec, n: int, at: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf: FloatRows,
+              k_from: int, k_to: int, w: FloatVec, inp: FloatVec, out_f: FloatVec, out_g: FloatRows,
+              out_h: np.ndarray) -> None:
+        """For the rows ``rows[:n]``: −ℓ over ratings ``k_from``..``k_to − 1`` at θ = ``at[r]`` into ``out_f[r]``
+        (if ``need_f``, else 0), its gradient into ``out_g[r]`` and Hessian into ``out_h[r]``. ``w`` and ``inp``
+        are scratch (``_W_SLOTS`` and 4·k blocks of ``_LANES``).
 
         α_k = α₀ + w_s·n_s changes only at a success and β_k only at a failure, so ln Γ, ψ and ψ₁ of the side
-        that did not change are reused from the previous rating: two evaluations per rating instead of three.
+        that did not change are kept from the previous rating (a per-row select, not a branch): two
+        evaluations per rating instead of three. ``three`` evaluates both sides at every rating, for
+        histories where both counts can change at once (never in a mission: each site adds one outcome).
+        Per rating, the arguments are laid out first and evaluated in a loop of their own: the evaluation
+        has few live values, so the compiler keeps its constants in registers.
         """
-        a0, b0, w_s, w_f = th[0], th[1], th[2], th[3]
-        f = 0.0
-        g0 = g1 = g2 = g3 = 0.0
-        haa = hbb = hab = haa_s = hbb_f = hab_s = hab_f = haa_ss = hbb_ff = hab_sf = 0.0
-        s_prev = f_prev = -1.0
-        lga = pa = ta = lgb = pb = tb = 0.0
-        for k in range(k_from, k_to):
-            s, fl = ns[k], nf[k]
-            a = a0 + w_s * s
-            b = b0 + w_f * fl
-            c = a + b
-            if s != s_prev:
-                lga, pa, ta = _lgamma_digamma_trigamma(a, need_f, need_derivs)
-                s_prev = s
-            if fl != f_prev:
-                lgb, pb, tb = _lgamma_digamma_trigamma(b, need_f, need_derivs)
-                f_prev = fl
-            lgc, pc, tc = _lgamma_digamma_trigamma(c, need_f, need_derivs)
-            if need_f:
-                f += lga + lgb - lgc - (a - 1.0) * lt[k] - (b - 1.0) * l1t[k]
-            if not need_derivs:
-                continue
-            da = lt[k] - pa + pc
-            db = l1t[k] - pb + pc
-            g0 -= da
-            g1 -= db
-            g2 -= s * da
-            g3 -= fl * db
-            xa = ta - tc
-            xb = tb - tc
-            xc = -tc
-            haa += xa
-            hbb += xb
-            hab += xc
-            haa_s += s * xa
-            hbb_f += fl * xb
-            hab_s += s * xc
-            hab_f += fl * xc
-            haa_ss += s * s * xa
-            hbb_ff += fl * fl * xb
-            hab_sf += s * fl * xc
-        if not need_derivs:
-            return f
-        g[0], g[1], g[2], g[3] = g0, g1, g2, g3
-        h[0, 0], h[1, 1], h[2, 2], h[3, 3] = haa, hbb, haa_ss, hbb_ff
-        h[0, 1] = h[1, 0] = hab
-        h[0, 2] = h[2, 0] = haa_s
-        h[0, 3] = h[3, 0] = hab_f
-        h[1, 2] = h[2, 1] = hab_s
-        h[1, 3] = h[3, 1] = hbb_f
-        h[2, 3] = h[3, 2] = hab_sf
-        return f
+        lanes = _LANES
+        for b0 in range(0, n, lanes):
+            m = min(lanes, n - b0)
+            for j in range(m):  # the block's θ and ratings, rows in the inner dimension
+                r = rows[b0 + j]
+                th, lr, l1r, nsr, nfr = at[r], lt[r], l1t[r], ns[r], nf[r]
+                for i in range(4):
+                    w[(_W_TH + i) * lanes + j] = th[i]
+                for k in range(k_to - k_from):
+                    o = 4 * lanes * k + j
+                    inp[o] = lr[k_from + k]
+                    inp[o + lanes] = l1r[k_from + k]
+                    inp[o + 2 * lanes] = nsr[k_from + k]
+                    inp[o + 3 * lanes] = nfr[k_from + k]
+                for i in range(_W_LGA):
+                    w[i * lanes + j] = 0.0
+            for k in range(k_to - k_from):
+                o = 4 * lanes * k
+                both = three or k == 0  # the first rating evaluates α and β
+                o_prev = o - 4 * lanes if k > 0 else o
+                for j in range(m):
+                    s, fl = inp[o + 2 * lanes + j], inp[o + 3 * lanes + j]
+                    a = w[_W_TH * lanes + j] + w[(_W_TH + 2) * lanes + j] * s
+                    b = w[(_W_TH + 1) * lanes + j] + w[(_W_TH + 3) * lanes + j] * fl
+                    new_a = both or s != inp[o_prev + 2 * lanes + j]
+                    w[_W_X * lanes + j] = a + b
+                    w[(_W_X + 1) * lanes + j] = a if new_a else b
+                    w[(_W_X + 2) * lanes + j] = b
+                for e in range(3 if both else 2):
+                    for j in range(m):  # the vectorised evaluations
+                        i = e * lanes + j
+                        lg, psi, tri = _lgamma_digamma_trigamma(w[_W_X * lanes + i], need_f)
+                        w[_W_ELG * lanes + i], w[_W_EP * lanes + i], w[_W_ET * lanes + i] = lg, psi, tri
+                for j in range(m):
+                    lt_k, l1t_k = inp[o + j], inp[o + lanes + j]
+                    s, fl = inp[o + 2 * lanes + j], inp[o + 3 * lanes + j]
+                    a = w[_W_TH * lanes + j] + w[(_W_TH + 2) * lanes + j] * s
+                    b = w[(_W_TH + 1) * lanes + j] + w[(_W_TH + 3) * lanes + j] * fl
+                    new_a = both or s != inp[o_prev + 2 * lanes + j]
+                    lgc, pc, tc = w[_W_ELG * lanes + j], w[_W_EP * lanes + j], w[_W_ET * lanes + j]
+                    i = lanes + j
+                    lgx, px, tx = w[_W_ELG * lanes + i], w[_W_EP * lanes + i], w[_W_ET * lanes + i]
+                    i = 2 * lanes + j
+                    lgy, py, ty = w[_W_ELG * lanes + i], w[_W_EP * lanes + i], w[_W_ET * lanes + i]
+                    lga, pa, ta = w[_W_LGA * lanes + j], w[_W_PA * lanes + j], w[_W_TA * lanes + j]
+                    lgb, pb, tb = w[_W_LGB * lanes + j], w[_W_PB * lanes + j], w[_W_TB * lanes + j]
+                    if both:
+                        lga, pa, ta, lgb, pb, tb = lgx, px, tx, lgy, py, ty
+                    else:
+                        lga, pa, ta = (lgx if new_a else lga), (px if new_a else pa), (tx if new_a else ta)
+                        lgb, pb, tb = (lgb if new_a else lgx), (pb if new_a else px), (tb if new_a else tx)
+                    w[_W_LGA * lanes + j], w[_W_PA * lanes + j], w[_W_TA * lanes + j] = lga, pa, ta
+                    w[_W_LGB * lanes + j], w[_W_PB * lanes + j], w[_W_TB * lanes + j] = lgb, pb, tb
+                    if need_f:
+                        w[_W_F * lanes + j] += lga + lgb - lgc - (a - 1.0) * lt_k - (b - 1.0) * l1t_k
+                    da = lt_k - pa + pc
+                    db = l1t_k - pb + pc
+                    w[_W_G * lanes + j] -= da
+                    w[(_W_G + 1) * lanes + j] -= db
+                    w[(_W_G + 2) * lanes + j] -= s * da
+                    w[(_W_G + 3) * lanes + j] -= fl * db
+                    xa = ta - tc
+                    xb = tb - tc
+                    xc = -tc
+                    w[_W_H * lanes + j] += xa
+                    w[(_W_H + 1) * lanes + j] += xb
+                    w[(_W_H + 2) * lanes + j] += xc
+                    w[(_W_H + 3) * lanes + j] += s * xa
+                    w[(_W_H + 4) * lanes + j] += fl * xb
+                    w[(_W_H + 5) * lanes + j] += s * xc
+                    w[(_W_H + 6) * lanes + j] += fl * xc
+                    w[(_W_H + 7) * lanes + j] += s * s * xa
+                    w[(_W_H + 8) * lanes + j] += fl * fl * xb
+                    w[(_W_H + 9) * lanes + j] += s * fl * xc
+            for j in range(m):
+                r = rows[b0 + j]
+                out_f[r] = w[_W_F * lanes + j]
+                g, h = out_g[r], out_h[r]
+                for i in range(4):
+                    g[i] = w[(_W_G + i) * lanes + j]
+                haa, hbb, hab = w[_W_H * lanes + j], w[(_W_H + 1) * lanes + j], w[(_W_H + 2) * lanes + j]
+                haa_s, hbb_f = w[(_W_H + 3) * lanes + j], w[(_W_H + 4) * lanes + j]
+                hab_s, hab_f = w[(_W_H + 5) * lanes + j], w[(_W_H + 6) * lanes + j]
+                haa_ss, hbb_ff, hab_sf = w[(_W_H + 7) * lanes + j], w[(_W_H + 8) * lanes + j], w[(_W_H + 9) * lanes + j]
+                h[0, 0], h[1, 1], h[2, 2], h[3, 3] = haa, hbb, haa_ss, hbb_ff
+                h[0, 1] = h[1, 0] = hab
+                h[0, 2] = h[2, 0] = haa_s
+                h[0, 3] = h[3, 0] = hab_f
+                h[1, 2] = h[2, 1] = hab_s
+                h[1, 3] = h[3, 1] = hbb_f
+                h[2, 3] = h[3, 2] = hab_sf
 
     return sweep
 
 
-_sweep_derivs = _make_sweep(False, True)
-_sweep_value = _make_sweep(True, False)
-_sweep_all = _make_sweep(True, True)
+_sweep_derivs = _make_sweep(False, False)
+_sweep_all = _make_sweep(True, False)
+_sweep_derivs3 = _make_sweep(False, True)
+_sweep_all3 = _make_sweep(True, True)
 
 
-def _newton_step(th: FloatVec, g: np.ndarray, h: np.ndarray, lo: FloatVec, hi: FloatVec, step: np.ndarray,
+def _sweep(three: bool, need_f: bool, rows: IntVec, n: int, at: FloatRows, lt: FloatRows, l1t: FloatRows,
+           ns: FloatRows, nf: FloatRows, k_from: int, k_to: int, w: FloatVec, inp: FloatVec, out_f: FloatVec,
+           out_g: FloatRows, out_h: np.ndarray) -> None:
+    """The sweep specialised to ``three`` and ``need_f`` (a call per case: the compiler needs one type each)."""
+    if three:
+        if need_f:
+            _sweep_all3(rows, n, at, lt, l1t, ns, nf, k_from, k_to, w, inp, out_f, out_g, out_h)
+        else:
+            _sweep_derivs3(rows, n, at, lt, l1t, ns, nf, k_from, k_to, w, inp, out_f, out_g, out_h)
+    elif need_f:
+        _sweep_all(rows, n, at, lt, l1t, ns, nf, k_from, k_to, w, inp, out_f, out_g, out_h)
+    else:
+        _sweep_derivs(rows, n, at, lt, l1t, ns, nf, k_from, k_to, w, inp, out_f, out_g, out_h)
+
+
+def _counts_move_together(ns: FloatRows, nf: FloatRows, k_used: int) -> bool:
+    """Whether some row's n_s and n_f both change between two consecutive ratings (then a sweep needs three
+    evaluations per rating)."""
+    for r in range(len(ns)):
+        nsr, nfr = ns[r], nf[r]
+        for k in range(1, k_used):
+            if nsr[k] != nsr[k - 1] and nfr[k] != nfr[k - 1]:
+                return True
+    return False
+
+
+def _newton_step(th: FloatVec, g: FloatVec, h: np.ndarray, lo: FloatVec, hi: FloatVec, step: FloatVec,
                  m: np.ndarray) -> float:
     """Projected Newton step on the free components (a component on a bound with the gradient pushing it
     out is held: its row and column of H become the identity's, its step 0); returns the Newton decrement
@@ -275,6 +446,39 @@ def _newton_step(th: FloatVec, g: np.ndarray, h: np.ndarray, lo: FloatVec, hi: F
     return dec
 
 
+_HEAD, _VALUE, _SEARCH, _STUCK, _DONE = 0, 1, 2, 3, 4
+"""What a row of ``fit_rows`` waits for: the derivatives at its iterate (the loop's head); −ℓ there (a step
+is to be checked); −ℓ and the derivatives at a line-search candidate; the derivatives at its iterate after
+a failed line search; nothing."""
+_SEARCH_TRIES = 40
+
+
+def _candidate(th: FloatVec, step: FloatVec, scale: float, prev_g: FloatVec, lo: FloatVec, hi: FloatVec,
+               cand: FloatVec) -> float:
+    """The line search's candidate θ + scale·step projected onto the box (into ``cand``); returns the slope
+    prev_g·(cand − θ) the Armijo test asks for."""
+    slope = 0.0
+    for i in range(4):
+        cand[i] = min(max(th[i] + scale * step[i], lo[i]), hi[i])
+        slope += prev_g[i] * (cand[i] - th[i])
+    return slope
+
+
+def _finish(th: FloatVec, step: FloatVec, g: FloatVec, h: np.ndarray, lo: FloatVec, hi: FloatVec, cand: FloatVec,
+            model_g: FloatVec, model_h: FloatRows) -> None:
+    """The last, tiny step; then the linear model of the gradient at the new θ for the next refit."""
+    for i in range(4):
+        cand[i] = min(max(th[i] + step[i], lo[i]), hi[i])
+        step[i] = cand[i] - th[i]
+    for i in range(4):
+        acc = g[i]
+        for j in range(4):
+            acc += h[i, j] * step[j]
+            model_h[i][j] = h[i, j]
+        model_g[i] = acc
+        th[i] = cand[i]
+
+
 def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf: FloatRows, k_used: int,
              lo: FloatVec, hi: FloatVec, max_iter: int, dec_tol: float, full_dec: float, model_g: FloatRows,
              model_h: np.ndarray | list[list[list[float]]], have_model: bool, sweeps: np.ndarray | list[int]) -> None:
@@ -291,88 +495,110 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
     that rating's terms gives the Newton step from the old θ without a pass over the old ratings; it is
     taken unchecked when its decrement is below ``full_dec``, saving one pass per site.
     ``sweeps[r]`` counts the passes over the ratings (a cost measure).
+
+    Rows advance in rounds (see the section's comment); a row's path does not depend on the other rows.
     """
-    g = np.empty(4)
-    h = np.empty((4, 4))
-    gk = np.empty(4)
-    hk = np.empty((4, 4))
-    step = np.empty(4)
-    cand = np.empty(4)
-    prev_g = np.empty(4)
+    rows = len(theta)
+    three = _counts_move_together(ns, nf, k_used)
+    g, gk, step = np.zeros((rows, 4)), np.zeros((rows, 4)), np.zeros((rows, 4))
+    cand, prev_g, at = np.zeros((rows, 4)), np.zeros((rows, 4)), np.zeros((rows, 4))  # at: where a row's sweep is
+    h, hk = np.zeros((rows, 4, 4)), np.zeros((rows, 4, 4))
+    fv, f, slope, scale = np.zeros(rows), np.zeros(rows), np.zeros(rows), np.ones(rows)
+    it, tries, phase = np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.zeros(rows, np.int64)
+    f_known = np.zeros(rows, np.bool_)
+    lanes, lanes_f = np.arange(rows), np.zeros(rows, np.int64)
     chol = np.empty((4, 4))
-    for r in range(len(theta)):
+    w, inp = np.zeros(_W_SLOTS * _LANES), np.zeros(4 * _LANES * max(k_used, 1))
+    for r in range(rows):
         th = theta[r]
         for i in range(4):
             th[i] = min(max(th[i], lo[i]), hi[i])
-        n_sw = 0
-        if have_model:
-            _sweep_derivs(th, lt[r], l1t[r], ns[r], nf[r], k_used - 1, k_used, gk, hk)
+    if have_model:  # the model's step: the new rating's terms only
+        _sweep(three, False, lanes, rows, theta, lt, l1t, ns, nf, k_used - 1, k_used, w, inp, fv, gk, hk)
+        for r in range(rows):
+            th, gr, hr = theta[r], g[r], h[r]
             for i in range(4):
-                g[i] = model_g[r][i] + gk[i]
+                gr[i] = model_g[r][i] + gk[r][i]
                 for j in range(4):
-                    h[i, j] = model_h[r][i][j] + hk[i, j]
-            if _newton_step(th, g, h, lo, hi, step, chol) <= full_dec:
+                    hr[i, j] = model_h[r][i][j] + hk[r][i, j]
+            if _newton_step(th, gr, hr, lo, hi, step[r], chol) <= full_dec:
                 for i in range(4):
-                    th[i] = min(max(th[i] + step[i], lo[i]), hi[i])
-        _sweep_derivs(th, lt[r], l1t[r], ns[r], nf[r], 0, k_used, g, h)
-        n_sw += 1
-        f = 0.0
-        f_known = False
-        for _ in range(max_iter):
-            dec = _newton_step(th, g, h, lo, hi, step, chol)
-            if dec <= dec_tol:
-                break
-            if dec <= full_dec:  # the quadratic region: the full step is taken unchecked unless it is clipped
-                clipped = False
+                    th[i] = min(max(th[i] + step[r][i], lo[i]), hi[i])
+    n_d, n_f = rows, 0
+    _sweep(three, False, lanes, rows, theta, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
+    while n_d + n_f > 0:
+        for j in range(n_d):
+            sweeps[lanes[j]] += 1
+        for j in range(n_f):
+            sweeps[lanes_f[j]] += 1
+        n_d, n_f = 0, 0
+        for r in range(rows):
+            ph = phase[r]
+            if ph == _DONE:
+                continue
+            th, gr, hr, st, cr, atr = theta[r], g[r], h[r], step[r], cand[r], at[r]
+            head = ph == _HEAD
+            if ph == _VALUE:  # −ℓ at θ: the line search starts
+                f[r], f_known[r] = fv[r], True
                 for i in range(4):
-                    cand[i] = min(max(th[i] + step[i], lo[i]), hi[i])
-                    clipped = clipped or cand[i] != th[i] + step[i]
-                if not clipped:
+                    prev_g[r][i] = gr[i]
+                scale[r], tries[r], ph = 1.0, 0, _SEARCH
+                slope[r] = _candidate(th, st, 1.0, prev_g[r], lo, hi, cr)
+            elif ph == _SEARCH:
+                if fv[r] <= f[r] + 1e-4 * slope[r] + 1e-13 * (1.0 + abs(f[r])):  # Armijo: accepted
                     for i in range(4):
-                        th[i] = cand[i]
-                    _sweep_derivs(th, lt[r], l1t[r], ns[r], nf[r], 0, k_used, g, h)
-                    n_sw += 1
-                    f_known = False
-                    continue
-            if not f_known:  # this step will be checked: −ℓ at its start
-                f = _sweep_value(th, lt[r], l1t[r], ns[r], nf[r], 0, k_used, g, h)
-                f_known = True
+                        th[i] = cr[i]
+                    f[r], head = fv[r], True
+                else:
+                    scale[r] *= 0.5
+                    tries[r] += 1
+                    if tries[r] < _SEARCH_TRIES:
+                        slope[r] = _candidate(th, st, scale[r], prev_g[r], lo, hi, cr)
+                    else:  # no progress possible at this precision: stay (g, h are of the last candidate)
+                        for i in range(4):
+                            st[i] = 0.0
+                        ph = _STUCK
+            elif ph == _STUCK:
+                ph = _DONE
+            if head:
+                ph = _DONE
+                if it[r] < max_iter:
+                    it[r] += 1
+                    dec = _newton_step(th, gr, hr, lo, hi, st, chol)
+                    if dec > dec_tol:
+                        clipped = True
+                        if dec <= full_dec:  # the quadratic region: the full step unchecked unless it is clipped
+                            clipped = False
+                            for i in range(4):
+                                cr[i] = min(max(th[i] + st[i], lo[i]), hi[i])
+                                clipped = clipped or cr[i] != th[i] + st[i]
+                        if not clipped:
+                            for i in range(4):
+                                th[i] = cr[i]
+                            f_known[r], ph = False, _HEAD
+                        elif not f_known[r]:  # this step will be checked: −ℓ at its start
+                            ph = _VALUE
+                        else:
+                            for i in range(4):
+                                prev_g[r][i] = gr[i]
+                            scale[r], tries[r], ph = 1.0, 0, _SEARCH
+                            slope[r] = _candidate(th, st, 1.0, prev_g[r], lo, hi, cr)
+            phase[r] = ph
+            if ph == _DONE:
+                _finish(th, st, gr, hr, lo, hi, cr, model_g[r], model_h[r])
+                continue
             for i in range(4):
-                prev_g[i] = g[i]
-            scale = 1.0
-            accepted = False
-            for _ls in range(40):
-                slope = 0.0
-                for i in range(4):
-                    cand[i] = min(max(th[i] + scale * step[i], lo[i]), hi[i])
-                    slope += prev_g[i] * (cand[i] - th[i])
-                fc = _sweep_all(cand, lt[r], l1t[r], ns[r], nf[r], 0, k_used, g, h)
-                n_sw += 1
-                if fc <= f + 1e-4 * slope + 1e-13 * (1.0 + abs(f)):
-                    accepted = True
-                    break
-                scale *= 0.5
-            if not accepted:  # no progress possible at this precision: stay (g, h are of the last candidate)
-                for i in range(4):
-                    step[i] = 0.0
-                _sweep_derivs(th, lt[r], l1t[r], ns[r], nf[r], 0, k_used, g, h)
-                n_sw += 1
-                break
-            for i in range(4):
-                th[i] = cand[i]
-            f = fc
-        # the last, tiny step; then the linear model of the gradient at the new θ for the next refit
-        for i in range(4):
-            cand[i] = min(max(th[i] + step[i], lo[i]), hi[i])
-            step[i] = cand[i] - th[i]
-        for i in range(4):
-            acc = g[i]
-            for j in range(4):
-                acc += h[i, j] * step[j]
-                model_h[r][i][j] = h[i, j]
-            model_g[r][i] = acc
-            th[i] = cand[i]
-        sweeps[r] += n_sw
+                atr[i] = cr[i] if ph == _SEARCH else th[i]
+            if ph in (_HEAD, _STUCK):
+                lanes[n_d] = r
+                n_d += 1
+            else:
+                lanes_f[n_f] = r
+                n_f += 1
+        if n_d > 0:
+            _sweep(three, False, lanes, n_d, at, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
+        if n_f > 0:
+            _sweep(three, True, lanes_f, n_f, at, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
 
 
 def _q_no_robot(x: float) -> float:

@@ -407,7 +407,9 @@ def _newton_step(th: FloatVec, g: FloatVec, h: np.ndarray, lo: FloatVec, hi: Flo
                  m: np.ndarray) -> float:
     """Projected Newton step on the free components (a component on a bound with the gradient pushing it
     out is held: its row and column of H become the identity's, its step 0); returns the Newton decrement
-    g·H⁻¹·g over the free components. ``m`` is 4×4 scratch for the Cholesky factor."""
+    g·H⁻¹·g over the free components. ``m`` is 4×5 scratch: the Cholesky factor, and in its last column the
+    reciprocals of the factor's diagonal (four divisions instead of fourteen: a refit takes several steps,
+    and their divisions and square roots form one long chain)."""
     big = 0.0
     for i in range(4):
         step[i] = 0.0 if (th[i] <= lo[i] and g[i] > 0.0) or (th[i] >= hi[i] and g[i] < 0.0) else 1.0  # free?
@@ -425,22 +427,23 @@ def _newton_step(th: FloatVec, g: FloatVec, h: np.ndarray, lo: FloatVec, hi: Flo
             d -= m[p, q] * m[p, q]
         d = math.sqrt(d) if d > ridge else math.sqrt(ridge)
         m[p, p] = d
+        m[p, 4] = 1.0 / d
         for r in range(p + 1, 4):
             e = m[r, p]
             for q in range(p):
                 e -= m[r, q] * m[p, q]
-            m[r, p] = e / d
+            m[r, p] = e * m[p, 4]
     for p in range(4):  # forward: L·y = −g (free components; held ones give y = 0)
         e = -g[p] if step[p] == 1.0 else 0.0
         for q in range(p):
             e -= m[p, q] * step[q]
-        step[p] = e / m[p, p]  # from here on step[:p + 1] holds y
+        step[p] = e * m[p, 4]  # from here on step[:p + 1] holds y
     dec = 0.0
     for p in range(3, -1, -1):  # backward: Lᵀ·x = y
         e = step[p]
         for q in range(p + 1, 4):
             e -= m[q, p] * step[q]
-        step[p] = e / m[p, p]
+        step[p] = e * m[p, 4]
     for p in range(4):
         dec -= g[p] * step[p]  # held components have a zero step
     return dec
@@ -507,7 +510,7 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
     it, tries, phase = np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.zeros(rows, np.int64)
     f_known = np.zeros(rows, np.bool_)
     lanes, lanes_f = np.arange(rows), np.zeros(rows, np.int64)
-    chol = np.empty((4, 4))
+    chol = np.empty((4, 5))
     w, inp = np.zeros(_W_SLOTS * _LANES), np.zeros(4 * _LANES * max(k_used, 1))
     for r in range(rows):
         th = theta[r]

@@ -380,3 +380,36 @@ async def test_the_bot_waits_for_the_app_not_for_the_clock(monkeypatch) -> None:
     await hands.until(after_50_turns, "an effect 50 turns away")
     with pytest.raises(AutoplayError, match="never"):
         await hands.until(lambda: False, "never", turns=200)
+
+
+def test_cli_draws_its_participants_from_a_population_file(tmp_path: Path, capfd) -> None:
+    """``autoplay --population FILE``, as ``simulate`` and ``power`` take it: the participants' traits are
+    drawn from the file, the bot answers with its response model, and session.json names it."""
+    from trustgame.resources import assets_dir
+    from trustgame.study.config import load_study
+    from trustgame.study.populations import load_population
+
+    pop_file = assets_dir() / "populations" / "reference.toml"
+    study_file = write_study(tmp_path / "mini.toml")
+    out = tmp_path / "sessions"
+    assert main(["autoplay", "--participants", "1", "--population", str(pop_file), "--study", str(study_file),
+                 "--sessions-dir", str(out), "--seed", "4", "--input", "keyboard"]) == 0, capfd.readouterr().err
+    folder, = (out / "sim").glob("*_auto4_0001_*")
+    record = json.loads((folder / "session.json").read_text())["simulated_participant"]
+    assert record["population"] == "reference" and record["wh"] == 0.9 and record["kappa"] == 0.2
+    population = load_population(pop_file).population
+    study = load_study(study_file)
+    bare = Protocol.start(study, tmp_path / "bare", "auto4_0001", "sim", order=0)
+    try:
+        play_through(bare, SimulatedDriver(study.model, sample_participants(1, seed=4, population=population)[0],
+                                           seed=4, population=population))
+    finally:
+        bare.close()
+    for name, cols in (("trials.csv", TRIAL_COLS), ("questionnaires.csv", QUESTION_COLS)):
+        assert rows(folder, name, cols) == rows(bare.session_dir, name, cols), name
+    bad = tmp_path / "bad.toml"
+    bad.write_text(pop_file.read_text("utf-8").replace('kind = "fixed"', 'kind = "fixd"'), encoding="utf-8")
+    assert main(["autoplay", "--population", str(bad), "--sessions-dir", str(tmp_path / "s2")]) == 2
+    err = capfd.readouterr().err
+    assert "invalid population" in err and "health_weight.kind" in err and "Traceback" not in err
+    assert not (tmp_path / "s2").exists()

@@ -115,3 +115,30 @@ def test_sessions_lists_the_folders_it_cannot_read(capsys, tmp_path):
     assert main(["sessions", "--sessions-dir", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "no sessions" in out and str(broken) in out  # listed even when nothing else is
+
+
+def test_a_population_file_is_checked_as_one(capsys, tmp_path):
+    """``trustgame check`` tells a population file (its ``[population]`` table) from a study file and
+    validates it as ``simulate`` / ``power`` / ``autoplay`` would load it."""
+    from trustgame.resources import assets_dir
+
+    pops = assets_dir() / "populations"
+    assert main(["check", str(pops / "default.toml")]) == 0
+    out = capsys.readouterr().out
+    assert f"{pops / 'default.toml'}: valid population file" in out
+    assert "population     default" in out and "calibration    calibrated to HRI 2024 Experiment 2" in out
+    assert "health weight  w_h ~ Beta(" in out and "questionnaires muir_trust (slider 0–100), reliance_intentions (likert 1–7), end weight" in out
+    assert main(["check", str(pops / "reference.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "health weight  w_h = 0.9 for everyone" in out and "calibration    not calibrated" in out
+    (tmp_path / "ra-l-2022-trust-fits.json").write_text((pops / "ra-l-2022-trust-fits.json").read_text())
+    bad = tmp_path / "bad.toml"
+    text = (pops / "reference.toml").read_text("utf-8").replace('kind = "fixed"', 'kind = "fixd"')
+    bad.write_text(text.replace("log_sd = { value = 0.0", "log_sd = { value = -1"), encoding="utf-8")
+    assert main(["check", str(bad)]) == 1
+    captured = capsys.readouterr()
+    assert f"{bad}: 2 problems" in captured.out
+    assert "  health_weight.kind: " in captured.out and "  rationality.log_sd.value: " in captured.out
+    assert "study." not in captured.out and "Traceback" not in captured.out + captured.err
+    assert main(["check", str(bad), "--set", "model.kappa=0.3"]) == 2  # overrides are for study files
+    assert "--set" in capsys.readouterr().err

@@ -9,6 +9,7 @@ from trustgame.cli import CliError
 from trustgame.cli._common import (
     add_check_failure_rate,
     add_override_args,
+    add_population_arg,
     add_sessions_dir,
     add_study_args,
     fixed_order,
@@ -33,6 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default: drawn from the population)")
     g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
+    add_population_arg(p)
     add_check_failure_rate(p)
     p.add_argument("--input", choices=("mixed", "keyboard", "mouse"), default="mixed",
                    help="how the simulated person operates the screen (default mixed)")
@@ -76,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
     from trustgame.study.reader import iter_sessions
     from trustgame.tui.autoplay import AutoplayTask
 
-    people = sample_participants(max(i for _, i in todo) + 1, seed=seed, population=load_population_arg(args))
+    population = load_population_arg(args)
+    people = sample_participants(max(i for _, i in todo) + 1, seed=seed, population=population)
     root = args.sessions_dir
     completed = {s.participant_id: s.path for s in iter_sessions(root, ("sim",)) if s.status == "completed"}
     tasks, done_dirs = [], []
@@ -88,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
         tasks.append(AutoplayTask(study=study, sessions_root=str(root), participant_id=pid, participant=people[index],
                                   seed=seed,
                                   order=index % len(study.orders) if fixed is None else fixed, stop_after=args.stop_after,
-                                  hands=args.input, check_failure_rate=args.check_failure_rate))
+                                  hands=args.input, check_failure_rate=args.check_failure_rate,
+                                  population=population))
     t0 = time.perf_counter()
     results = _play_all(tasks, args.jobs)
     errors = [r for r in results if r.error]

@@ -1,7 +1,8 @@
-"""`trustgame check STUDY.toml`: validate a study file and summarise its design.
+"""`trustgame check FILE`: validate a study file and summarise its design — or a population file (told
+apart by its ``[population]`` table) as ``simulate``, ``power`` and ``autoplay`` load it.
 
 Exit 0: valid (a one-screen summary follows); 1: invalid (every problem with its key path and what is
-allowed); 2: the file is missing or unreadable.
+allowed); 2: the file is missing or unreadable, or overrides given for a population file.
 """
 
 from __future__ import annotations
@@ -10,14 +11,16 @@ import argparse
 import os
 from pathlib import Path
 
-HELP = "Validate a study file (every problem with its key path) and summarise its design."
+HELP = ("Validate a study file or a population file (every problem with its key path) and summarise its "
+        "design.")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from trustgame.cli._common import add_override_args
 
-    parser.add_argument("study", nargs="?", type=Path, default=None,
-                        help="study file (default: the shipped assets/studies/default.toml)")
+    parser.add_argument("study", nargs="?", type=Path, default=None, metavar="FILE",
+                        help="study file (default: the shipped assets/studies/default.toml), or a population file "
+                             "(one with a [population] table, e.g. assets/populations/default.toml)")
     add_override_args(parser)
 
 
@@ -108,6 +111,66 @@ def recruitment_lines(rec) -> list[str]:
     return lines
 
 
+def is_population_file(path: Path) -> bool:
+    """A file with a ``[population]`` table and no ``[study]`` is a population file; anything else —
+    unparsable files included — is checked as a study file (whose check reports it)."""
+    from trustgame.study.validation import Checker, read_toml
+
+    data = read_toml(path, Checker())
+    return data is not None and isinstance(data.get("population"), dict) and "study" not in data
+
+
+def population_summary(pf) -> str:
+    """A one-screen description of a valid population file: who its simulated participants are."""
+    pop = pf.population
+    head = pf.raw.get("population", {})
+    description = str(head.get("description") or "")
+    clusters = sorted(set(pop.trust_clusters))
+    kappa = ("the κ the agent assumes" if pop.kappa_median is None
+             else f"median {pop.kappa_median:.3g}, log SD {pop.kappa_log_sd:.3g}")
+    instruments = ", ".join(f"{name} ({m.kind} {m.lo:g}–{m.hi:g})" for name, m in pop.questionnaires.items())
+    calibration = pf.calibration
+    lines = [
+        f"population     {pop.name}" + (f": {description[:60]}{'…' if len(description) > 60 else ''}"
+                                        if description else ""),
+        f"file           {pf.path}",
+        f"health weight  {pop.health_weight.describe()}",
+        f"rationality    κ {kappa}",
+        f"trust          {len(pop.trust_fits)} real people's fits, {len(clusters)} clusters ({pf.trust_fits_file})",
+        f"               jitter SD {pop.trust_jitter:.3g} (log), per mission {pop.mission_jitter:.3g}",
+        f"ratings        slider noise SD {pop.rating_noise:.3g} points",
+        f"questionnaires {instruments or '(none modelled)'}, end weight λ = {pop.experienced_end_weight:.3g}",
+    ]
+    if pop.informed_prior is not None:
+        lines.append(f"informed prior Beta({pop.informed_prior[0]:g}, {pop.informed_prior[1]:g})")
+    lines.append(f"parameters     {len(pf.parameters)} documented, {len(pf.free)} free (fitted by trustgame calibrate)")
+    lines.append(f"calibration    calibrated to {calibration.get('target', 'an unnamed target')}" if calibration else
+                 "calibration    not calibrated: a model check, not people (trustgame calibrate fits one)")
+    return "\n".join(lines)
+
+
+def check_population(path: Path, args: argparse.Namespace) -> int:
+    from trustgame.cli import CliError
+    from trustgame.study.populations import load_population
+    from trustgame.study.printable import printable
+    from trustgame.study.validation import StudyError
+
+    if any(getattr(args, name, None) for name in ("overrides", "strategy")) or \
+            any(getattr(args, name, None) is not None for name in ("missions", "sites")):
+        raise CliError(f"{path} is a population file: --set and the variant options are for study files")
+    try:
+        pf = load_population(path)
+    except StudyError as exc:
+        n = len(exc.problems)
+        print(f"{path}: {n} problem{'s' if n != 1 else ''}")
+        for p in exc.problems:
+            print(printable(f"  {p.key_path or '(file)'}: {p.message}"))
+        return 1
+    print(f"{path}: valid population file")
+    print(printable(population_summary(pf), multiline=True))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from trustgame.cli import CliError
     from trustgame.cli._common import overrides_arg
@@ -123,6 +186,8 @@ def run(args: argparse.Namespace) -> int:
     if not os.access(path, os.R_OK):
         raise CliError(f"study file is not readable: {path}")
     args.study = path
+    if is_population_file(path):
+        return check_population(path, args)
     overrides = overrides_arg(args)
     with_them = f" with {len(overrides)} override{'s' if len(overrides) != 1 else ''}" if overrides else ""
     problems = validate_study(path, overrides)

@@ -41,7 +41,7 @@ from textual.errors import NoWidget
 from textual.widget import Widget
 from textual.widgets import Button, Checkbox, Input, RadioButton, RadioSet
 
-from trustgame.engine import Participant
+from trustgame.engine import Participant, Population
 from trustgame.study import steps
 from trustgame.study.protocol import Protocol
 from trustgame.study.simdriver import SimulatedDriver, participant_record
@@ -534,7 +534,7 @@ def _same_answer(recorded: Any, given: Any) -> bool:
 
 
 def replay_driver(protocol: Protocol, participant: Participant, seed: int,
-                  check_failure_rate: float = 0.0) -> SimulatedDriver:
+                  check_failure_rate: float = 0.0, population: Population | None = None) -> SimulatedDriver:
     """A driver whose state is what it would be had it played ``protocol``'s answered steps itself.
 
     A fresh driver answers the same steps on a shadow session (temporary folder, the session's own
@@ -543,7 +543,7 @@ def replay_driver(protocol: Protocol, participant: Participant, seed: int,
     from trustgame.study.protocol import Protocol
     from trustgame.study.reader import read_events
 
-    driver = SimulatedDriver(protocol.study.model, participant, seed, check_failure_rate)
+    driver = SimulatedDriver(protocol.study.model, participant, seed, check_failure_rate, population)
     done, _ = protocol.progress
     if done == 0:
         return driver
@@ -582,6 +582,7 @@ class AutoplayTask:
     size: tuple[int, int] = SCREEN_SIZE
     verbose: bool = True
     check_failure_rate: float = 0.0
+    population: Any = None  # engine Population the participant was drawn from (None: the default population)
 
 
 @dataclass
@@ -606,14 +607,16 @@ def play_participant(task: AutoplayTask) -> AutoplayResult:
     t0 = time.perf_counter()
     pid = task.participant_id
     app = make_app(study=task.study, sessions_root=Path(task.sessions_root), participant_id=pid,
-                   run_mode="sim", order=task.order, simulated=participant_record(task.participant, task.seed))
+                   run_mode="sim", order=task.order,
+                   simulated=participant_record(task.participant, task.seed,
+                                                None if task.population is None else task.population.name))
     protocol = app.protocol
     assert protocol is not None  # make_app starts (or resumes) the session when given a participant ID
     result = AutoplayResult(pid, session_dir=str(protocol.session_dir))
     try:
         done, total = protocol.progress
         result.resumed = done > 0
-        driver = replay_driver(protocol, task.participant, task.seed, task.check_failure_rate)
+        driver = replay_driver(protocol, task.participant, task.seed, task.check_failure_rate, task.population)
         if task.verbose:
             how = f"resumed at step {done + 1}/{total}" if result.resumed else "started"
             _say(f"{pid}: {how} ({Path(protocol.session_dir).name})")

@@ -107,3 +107,39 @@ def test_simulate_without_compare_still_writes_its_summary(tmp_path, capsys):
     assert "wrote 1 session folders" in out and "adaptive_learner" in out
     (session,) = iter_sessions(tmp_path / "s", ("sim",))
     assert session.participant_id == "sim1_0001" and not session.variant
+
+
+def test_compare_covers_the_questionnaires_scale_scores_with_the_paired_interval(tmp_path, capsys):
+    """The trust questionnaire (Muir, 0–100) and reliance intentions (1–7), each participant's item mean
+    per mission as ``analyze`` scores it, compared like the missions' measures: checked against scipy's
+    paired t test on the recorded questionnaires.csv."""
+    root = tmp_path / "s"
+    study = studies.tiny_study_file(tmp_path, n_sites=3, threats=1)
+    assert main(["simulate", "--participants", "4", "--jobs", "1", "--seed", "6", "--study", str(study),
+                 "--sessions-dir", str(root), "--compare", "--set", "model.robot_wh=0.8"]) == 0
+    out = capsys.readouterr().out
+    a, b = _by_participant(root, "cmp6a"), _by_participant(root, "cmp6b")
+
+    def scale(session, instrument, strategy=None):
+        rows = [r for r in read_table(session.path, "questionnaires.csv").rows if r["instrument"] == instrument]
+        means = {}
+        for s in {r["strategy"] for r in rows}:
+            answers = [float(r["response"]) for r in rows if r["strategy"] == s]
+            means[s] = sum(answers) / len(answers)
+        return means[strategy] if strategy is not None else sum(means.values()) / len(means)
+
+    checked = 0
+    for measure, instrument in (("muir", "muir_trust"), ("reliance", "reliance_intentions")):
+        for strategy in ("all missions", "non_learner", "non_adaptive_learner", "adaptive_learner"):
+            which = None if strategy == "all missions" else strategy
+            va = [scale(a[k], instrument, which) for k in sorted(a)]
+            vb = [scale(b[k], instrument, which) for k in sorted(b)]
+            mean_a, mean_b, diff, low, high, n = _line(out, measure, strategy)
+            assert n == "4"
+            assert float(mean_a) == pytest.approx(sum(va) / 4, abs=0.0051)
+            assert float(mean_b) == pytest.approx(sum(vb) / 4, abs=0.0051)
+            assert float(diff) == pytest.approx((sum(vb) - sum(va)) / 4, abs=0.0051)
+            ci = stats.ttest_rel(vb, va).confidence_interval(0.95)
+            assert (float(low.strip("[,")), float(high.strip("]"))) == pytest.approx((ci.low, ci.high), abs=0.0051)
+            checked += 1
+    assert checked == 8

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 from trustgame.engine.config import STRATEGIES, rating_to_unit
 
@@ -28,6 +30,11 @@ SIM_MEASURES: tuple[tuple[str, str, Callable[[float], float]], ...] = (
     ("time", "time_spent", _same))
 """(label, missions.csv column, scale) of what a simulation summary reports; trust on the 0–1 scale, as
 the analysis reports it."""
+
+SCALE_MEASURES: tuple[str, ...] = ("muir", "reliance")
+"""The questionnaires' scale scores compared too, on their own scales (the trust questionnaire 0–100,
+reliance intentions 1–7): each mission's item mean (``analysis.measures.questionnaire_scores``), a study
+without the instrument has none."""
 
 ALL = "all missions"
 
@@ -59,26 +66,53 @@ def paired_interval(diffs: Sequence[float], confidence: float = CONFIDENCE) -> t
     return mean, mean - half, mean + half
 
 
-def _values(rows: Sequence[Mapping[str, str]], column: str, scale: Callable[[float], float]) -> dict[str, float]:
-    return {r["strategy"]: scale(float(r[column])) for r in rows}
+def compared_rows(session_dir: Path | str) -> list[dict[str, Any]]:
+    """A session's missions.csv rows, each with its mission's :data:`SCALE_MEASURES` (reverse-keyed items
+    turned round and attention checks left out, by the instruments the session recorded)."""
+    import pandas as pd
+
+    from trustgame.analysis.measures import KEYS, questionnaire_scores, score_items
+    from trustgame.analysis.sessions import session_instruments
+    from trustgame.study.reader import read_session, read_table
+    from trustgame.study.schema import MISSIONS_FILE, QUESTIONNAIRES_FILE
+
+    rows: list[dict[str, Any]] = [dict(r) for r in read_table(session_dir, MISSIONS_FILE).rows]
+    answers = pd.DataFrame(list(read_table(session_dir, QUESTIONNAIRES_FILE).rows))
+    if answers.empty or not rows:
+        return rows
+    answers.insert(0, "subject", "s")
+    instruments = {"s": session_instruments(read_session(session_dir))}
+    scores = questionnaire_scores(score_items(answers, instruments)).set_index(KEYS)
+    for row in rows:
+        key = ("s", row["strategy"])
+        for measure in SCALE_MEASURES:
+            if key in scores.index and pd.notna(scores.at[key, measure]):
+                row[measure] = float(scores.at[key, measure])
+    return rows
 
 
-def compare(a: Mapping[int, Sequence[Mapping[str, str]]], b: Mapping[int, Sequence[Mapping[str, str]]]
+def _values(rows: Sequence[Mapping[str, Any]], column: str, scale: Callable[[float], float]) -> dict[str, float]:
+    return {r["strategy"]: scale(float(r[column])) for r in rows if r.get(column) not in (None, "")}
+
+
+def compare(a: Mapping[int, Sequence[Mapping[str, Any]]], b: Mapping[int, Sequence[Mapping[str, Any]]]
             ) -> list[Comparison]:
-    """``a`` and ``b``: each simulated participant's missions.csv rows in design A and in design B (by
-    participant index); only participants with missions in both count."""
+    """``a`` and ``b``: each simulated participant's :func:`compared_rows` in design A and in design B
+    (by participant index); only participants with missions in both count, and a scale score only
+    where both missions have it."""
     both = sorted(set(a) & set(b))
     shared = [s for s in STRATEGIES if all(any(r["strategy"] == s for r in a[i]) and
                                            any(r["strategy"] == s for r in b[i]) for i in both)] if both else []
     out = []
-    for label, column, scale in SIM_MEASURES:
+    for label, column, scale in (*SIM_MEASURES, *((m, m, _same) for m in SCALE_MEASURES)):
         pairs: dict[str, list[tuple[float, float]]] = {ALL: [], **{s: [] for s in shared}}
         for i in both:
             va, vb = _values(a[i], column, scale), _values(b[i], column, scale)
             if va and vb:
                 pairs[ALL].append((sum(va.values()) / len(va), sum(vb.values()) / len(vb)))
             for s in shared:
-                pairs[s].append((va[s], vb[s]))
+                if s in va and s in vb:
+                    pairs[s].append((va[s], vb[s]))
         for strategy, values in pairs.items():
             if not values:
                 continue

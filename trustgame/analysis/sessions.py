@@ -11,7 +11,7 @@ more attention checks than the study declared it allows — exclusions are never
 from __future__ import annotations
 
 import io
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -163,7 +163,7 @@ def _read_session(subject: str, s: SessionInfo, verify: bool, frames: dict[str, 
         "n_sites": int(s.model_value("n_sites")), "time_penalty": float(s.model_value("time_penalty")),
         "health_start": float(s.model_value("health_start")), "true_wh": s.true_wh, "folder": str(s.path),
     })
-    instruments[subject] = _instruments(s.questionnaires)
+    instruments[subject] = session_instruments(s)
     return flagged
 
 
@@ -178,11 +178,11 @@ def checks(questionnaires: pd.DataFrame) -> list[tuple[str, bool]]:
             for r, p in zip(rows.itertuples(), passed[passed.notna()], strict=True)]
 
 
-def _instruments(recorded: Sequence[Mapping[str, Any]]) -> dict[str, Instrument]:
-    """The session's instruments by id; one a hand-made session.json describes incompletely is left out
-    (its items are then scored as answered, not reverse-keyed)."""
+def session_instruments(s: SessionInfo) -> dict[str, Instrument]:
+    """The session's instruments by id, as its session.json recorded them; one a hand-made session.json
+    describes incompletely is left out (its items are then scored as answered, not reverse-keyed)."""
     out = {}
-    for q in recorded:
+    for q in s.questionnaires:
         try:
             inst = Instrument.from_dict(dict(q))
         except (KeyError, TypeError, ValueError):

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 from trustgame.cli import CliError
 from trustgame.cli._common import (
@@ -36,10 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_study_args(p, sessions=False)
     add_override_args(p)
     p.add_argument("--compare", nargs="*", metavar="STUDY.toml", default=None,
-                   help="the same simulated participants play two designs, and each measure's means, their "
-                        "difference and its 95 %% interval are printed: --compare A.toml B.toml; --compare B.toml "
-                        "(A: --study or the default study); or --compare with --set/--strategy/--missions/--sites "
-                        "(B: A with those overrides)")
+                   help="the same simulated participants play two designs, and each measure's means (the missions' "
+                        "and the questionnaires' scale scores), their difference and its 95 %% interval are "
+                        "printed: --compare A.toml B.toml; --compare B.toml (A: --study or the default study); or "
+                        "--compare with --set/--strategy/--missions/--sites (B: A with those overrides)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -67,14 +70,16 @@ def _people(args: argparse.Namespace) -> tuple:
     return population, sample_participants(args.participants, seed=args.seed, population=population)
 
 
-def _play_all(args: argparse.Namespace, tasks: list, unit: str = "participants") -> list[list[dict[str, str]]]:
-    """Every task's missions.csv rows, in the tasks' order (on ``--jobs`` processes, with a progress bar)."""
+def _play_all(args: argparse.Namespace, tasks: list, unit: str = "participants",
+              play: Callable[[tuple], list[dict[str, Any]]] | None = None) -> list[list[dict[str, Any]]]:
+    """Every task's rows (``play``'s: by default :func:`_play_one`'s missions.csv rows), in the tasks'
+    order (on ``--jobs`` processes, with a progress bar)."""
     from trustgame.parallel import ordered_map
 
     out = []
     with Progress(len(tasks), "simulate", unit=unit) as bar, \
             ordered_map(min(jobs(args), len(tasks))) as pmap:
-        for participant_rows in pmap(_play_one, tasks):  # each participant is seeded on its own: any --jobs
+        for participant_rows in pmap(play or _play_one, tasks):  # each participant is seeded on its own: any --jobs
             out.append(participant_rows)
             bar.advance()
     return out
@@ -82,8 +87,6 @@ def _play_all(args: argparse.Namespace, tasks: list, unit: str = "participants")
 
 def _compare(args: argparse.Namespace) -> int:
     """``--compare``: the same simulated participants through design A and design B, compared pairwise."""
-    from pathlib import Path
-
     from trustgame.analysis.compare import compare, comparison_table
     from trustgame.study.overrides import describe
     from trustgame.study.printable import printable
@@ -107,7 +110,7 @@ def _compare(args: argparse.Namespace) -> int:
     fixed_a, fixed_b = fixed_order(a_args, a), fixed_order(b_args, b)
     tasks = ([(a, population, root, p, seed, args.check_failure_rate, fixed_a, f"cmp{seed}a") for p in people]
              + [(b, population, root, p, seed, args.check_failure_rate, fixed_b, f"cmp{seed}b") for p in people])
-    played = _play_all(args, tasks, unit="sessions")
+    played = _play_all(args, tasks, unit="sessions", play=_play_compared)
     n = len(people)
     rows_a = {p.index: played[k] for k, p in enumerate(people)}
     rows_b = {p.index: played[n + k] for k, p in enumerate(people)}
@@ -126,7 +129,20 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _play_one(task) -> list[dict[str, str]]:
-    """One simulated participant's whole session (in a worker process when ``--jobs`` > 1)."""
+    """One simulated participant's whole session (in a worker process when ``--jobs`` > 1): its
+    missions.csv rows."""
+    return mission_rows(_play(task))
+
+
+def _play_compared(task) -> list[dict[str, Any]]:
+    """:func:`_play_one` for ``--compare``: the missions.csv rows with their questionnaires' scale scores."""
+    from trustgame.analysis.compare import compared_rows
+
+    return compared_rows(_play(task))
+
+
+def _play(task) -> Path:
+    """Play one simulated participant's whole session; its folder."""
     from trustgame.study.protocol import Protocol
     from trustgame.study.simdriver import SimulatedDriver, participant_record, play_through
 
@@ -140,7 +156,7 @@ def _play_one(task) -> list[dict[str, str]]:
                                             population=population))
     finally:
         proto.close()
-    return mission_rows(proto.session_dir)
+    return proto.session_dir
 
 
 def mission_rows(session_dir) -> list[dict[str, str]]:

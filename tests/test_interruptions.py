@@ -201,3 +201,102 @@ def test_a_session_of_schema_version_2_verifies_resumes_with_its_header_and_is_a
     assert verdict.ok and verdict.status == "completed", verdict.problems
     data = load_sessions(root, ("sim",))
     assert len(data.trials) == 9 and not data.exclusions
+
+
+# -- schema 6: an interruption is logged when it begins too, so a live monitor sees it open ----------------
+
+def test_an_interruption_is_logged_and_fsynced_when_it_begins_and_again_when_it_ends(tmp_path, monkeypatch):
+    import os
+
+    now = Clock()
+    proto = Protocol.start(tiny_study(3), tmp_path, "B1", "sim", order=0, clock=now)
+    to_first_site(proto)
+    synced = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(fd), real_fsync(fd))[1])
+    now += 2
+    proto.interruption_began("withdraw_dialog")
+    (began,) = events(proto, "interruption_began")  # on disk while the dialog is still open
+    assert synced, "the began event was not fsynced"
+    assert began["cause"] == "withdraw_dialog" and began["step"] == ["site", 1, 1]
+    assert began["start_utc"] <= began["utc"] and not events(proto, "interruption")
+    proto.interruption_began("withdraw_dialog")  # the same one going on: not logged again
+    assert len(events(proto, "interruption_began")) == 1
+    now += 6
+    proto.interruption_ended("withdraw_dialog")
+    (ended,) = events(proto, "interruption")
+    assert ended["start_utc"] == began["start_utc"] and ended["duration_s"] == pytest.approx(6.0)
+    assert proto.recorder.info["schema_version"] == schema.SCHEMA_VERSION == 6
+    assert "interruption_began" in schema.SCHEMA_CHANGES[6] and "interruption_began" in schema.EVENT_TYPES
+    assert schema.codebook()["changes"]["6"] == schema.SCHEMA_CHANGES[6]
+
+
+def test_a_session_killed_with_the_dialog_open_resumes_verifies_and_counts_no_second_twice(tmp_path):
+    """The process dies with the withdraw dialog open (its began logged, no end): the session resumes, the
+    gap is one suspended interruption from the began (the last the process logged), the resumed site is
+    timed anew with none of the dialog's seconds, and the whole session verifies."""
+    now = Clock()
+    study = tiny_study(3)
+    proto = Protocol.start(study, tmp_path, "B2", "sim", order=0, clock=now)
+    site = to_first_site(proto)
+    now += 3
+    proto.interruption_began("withdraw_dialog")
+    (began,) = events(proto, "interruption_began")
+    now += 50
+    proto.close()  # a kill: nothing more is logged
+    assert verify_session(proto.session_dir).ok, verify_session(proto.session_dir).problems
+    resumed = Protocol.start(study, tmp_path, "B2", "sim", clock=now)
+    assert resumed.open_interruptions == ()
+    now += 2
+    resumed.answer(None)  # the welcome-back notice
+    (gap,) = [e for e in events(resumed, "interruption") if e["cause"] == "suspended"]
+    assert gap["start_utc"] == began["utc"]
+    now += 4
+    resumed.answer(site.recommendation)
+    [choice] = [e for e in events(resumed, "choice") if e["key"] == ["site", 1, 1]]
+    assert choice["rt_s"] == pytest.approx(4.0) and choice["interrupted_s"] == 0.0
+    play(resumed)
+    resumed.close()
+    row = read_rows(resumed.session_dir, "trials.csv", drop_volatile=False)[0]
+    assert float(row["decision_rt_s"]) == pytest.approx(4.0) and float(row["decision_interrupted_s"]) == 0.0
+    assert not [e for e in events(resumed, "interruption") if e["cause"] == "withdraw_dialog"]
+    verdict = verify_session(resumed.session_dir)
+    assert verdict.ok and verdict.status == "completed" and not verdict.problems, verdict.problems
+
+
+def _append_event(folder: Path, **event) -> None:
+    lines = (folder / "events.jsonl").read_text().splitlines()
+    last = json.loads(lines[-1])
+    event = {"kind": event.pop("kind"), "seq": last["seq"] + 1, "utc": last["utc"], "mono": last["mono"], **event}
+    with open(folder / "events.jsonl", "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(event) + "\n")
+
+
+def test_verify_pairs_each_interruption_with_its_beginning(tmp_path):
+    proto = Protocol.start(tiny_study(3), tmp_path, "B3", "sim", order=0)
+    to_first_site(proto)
+    proto.interruption_began("too_small")
+    proto.interruption_ended("too_small")
+    proto.suspend("test")
+    folder = proto.session_dir
+    assert verify_session(folder).ok
+    _append_event(folder, kind="interruption", cause="withdraw_dialog", start_utc="2026-01-01T00:00:00.000000Z",
+                  end_utc="2026-01-01T00:00:05.000000Z", duration_s=5.0, step=["site", 1, 1])
+    messages = [p.message for p in verify_session(folder).problems]
+    assert any("interruption withdraw_dialog ended, but its interruption_began is not in the log" in m
+               for m in messages), messages
+
+
+def test_verify_refuses_a_second_beginning_of_an_interruption_already_open(tmp_path):
+    proto = Protocol.start(tiny_study(3), tmp_path, "B4", "sim", order=0)
+    to_first_site(proto)
+    proto.interruption_began("too_small")
+    proto.close()
+    folder = proto.session_dir
+    (began,) = [e for e in map(json.loads, (folder / "events.jsonl").read_text().splitlines())
+                if e["kind"] == "interruption_began"]
+    _append_event(folder, kind="interruption_began", cause="too_small", start_utc=began["start_utc"],
+                  step=began["step"])
+    messages = [p.message for p in verify_session(folder).problems]
+    assert any(f"too_small began again while the one of event seq {began['seq']} is open" in m
+               for m in messages), messages

@@ -322,3 +322,44 @@ def test_an_event_log_replaced_by_a_link_is_refused_and_said_so(tmp_path, clock)
     assert refused.level == CRITICAL and "is a symbolic link" in refused.text and "P12's event log" in refused.text
     row = by_participant(snap)["P12"]
     assert (row.step, row.answered, row.state) == (before.step, before.answered, "suspended")
+
+
+def test_an_interruption_under_way_shows_live_until_it_ends_or_its_process_dies(tmp_path, clock, monkeypatch):
+    """Schema 6 logs an interruption when it begins: the withdraw dialog open now is a warning with since
+    when and where, and the row says so, until it ends (then the notice of one that is over) — or until
+    the process that had it open is gone (a kill: not running; a resume: a new process, nothing open)."""
+    from trustgame.study import protocol
+
+    monkeypatch.setattr(protocol, "utc_now", clock.now)  # the interruption's own start_utc
+    clock.at(0)
+    proto, drv = start(tmp_path, "P12", order=0)
+    play(proto, drv, at(steps.Site, 1, 2))
+    proto.interruption_began("withdraw_dialog")
+    (began,) = [e for e in read_events(proto.session_dir) if e["kind"] == "interruption_began"]
+    since = parse_utc(began["start_utc"])
+    m = monitor(tmp_path, (since - BASE).total_seconds() + 125)
+    snap = m.poll()
+    row = by_participant(snap)["P12"]
+    assert row.state == "dialog open" and row.level == WARNING
+    (open_now,) = alerts_of(snap, "interrupted")
+    assert open_now.level == WARNING and open_now.session == row.key and open_now.when == since
+    assert open_now.text == (f"P12: the withdraw dialog has been open since {since:%H:%M:%S} (2 min 05 s), at "
+                             "mission 1, site 2 (choice)")
+    table = dict(zip([c.key for c in columns(snap)], cells(row, columns(snap), snap.taken), strict=True))
+    assert str(table["state"]) == "! dialog open" and table["step"] == "M1 S2 choice"
+    assert alerts_of(snap, "idle") == []  # the dialog says more than "idle"
+    proto.interruption_ended("withdraw_dialog")
+    snap = m.poll()
+    assert by_participant(snap)["P12"].state == "playing" and alerts_of(snap, "interrupted") == []
+    assert len(alerts_of(snap, "interruption")) == 1  # the notice of one that is over, as before
+    proto.interruption_began("withdraw_dialog")
+    proto.close()  # killed with the dialog open
+    snap = m.poll()
+    assert by_participant(snap)["P12"].state == "not running" and alerts_of(snap, "interrupted") == []
+    monkeypatch.setattr(assignment, "utc_now", lambda: since + timedelta(minutes=3))  # within the resume limit
+    resumed, _ = start(tmp_path, "P12")
+    try:
+        snap = m.poll()
+        assert by_participant(snap)["P12"].state == "playing" and alerts_of(snap, "interrupted") == []
+    finally:
+        resumed.close()

@@ -261,3 +261,23 @@ def test_loader_does_not_import_textual() -> None:
     code = "import sys, trustgame.replay.load; print('textual' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_an_interruption_a_kill_left_open_is_a_note(tmp_path):
+    from scripted import answer
+    from test_replay_support import tiny_study
+    from trustgame.study import steps
+    from trustgame.study.protocol import Protocol
+
+    proto = Protocol.start(tiny_study(), tmp_path, "R9", "sim", order=0)
+    while not (isinstance(proto.step, steps.Site) and not proto.step.header.practice):
+        proto.answer(answer(proto.step))
+    proto.interruption_began("withdraw_dialog")
+    proto.close()  # killed with the dialog open
+    (note,) = [n for n in load_session(proto.session_dir).notes if "withdraw dialog" in n]
+    assert note.startswith("the withdraw dialog opened at mission 1, site 1 (choice), ")
+    assert note.endswith("UTC, and has not ended in the log: it is open now if the game is running, else its "
+                         "process stopped with it open")
+    Protocol.start(tiny_study(), tmp_path, "R9", "sim").close()  # resumed: the next process took over
+    (note,) = [n for n in load_session(proto.session_dir).notes if "withdraw dialog" in n]
+    assert note.endswith("UTC, and was still open when its process stopped (no end logged)")

@@ -110,7 +110,7 @@ def test_after_a_kill_the_gap_starts_at_the_last_event_and_a_notice_left_unread_
 
 def test_the_codebook_says_schema_version_5_brought_the_notice_and_documents_it():
     book = schema.codebook()
-    assert book["schema_version"] == schema.SCHEMA_VERSION == 5 and "welcome_back" in book["changes"]["5"]
+    assert book["schema_version"] == schema.SCHEMA_VERSION >= 5 and "welcome_back" in book["changes"]["5"]
     assert "welcome_back" in schema.EVENT_TYPES and "suspended" in schema.INTERRUPTION_CAUSES
 
 

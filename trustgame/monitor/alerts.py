@@ -8,10 +8,11 @@ not log yet simply never raises its alert.
 
 Levels, most urgent first: **critical** (data or participants at risk now: a game that stopped without
 saving, a folder that can't be read, a disk that is full or read-only), **warning** (someone should look:
-a participant idle or disconnected, a window too small now, a withdrawal, an aborted session, a disk
-nearly full) and **notice** (an interruption that is over). Sessions log an interruption (the "please
-enlarge" notice, the withdraw dialog, Ctrl+Z) when it ends; a window too small now is known from the
-terminal sizes they record (``resize`` events), a withdraw dialog open now only as the participant idle.
+a participant idle or disconnected, the withdraw dialog open now, a window too small now, a withdrawal,
+an aborted session, a disk nearly full) and **notice** (an interruption that is over). Sessions log an
+interruption (the "please enlarge" notice, the withdraw dialog, Ctrl+Z) when it begins (schema version 6
+on) and when it ends; a window too small now is told from the terminal sizes they record (``resize``
+events, with the size), so the rule on interruptions under way leaves that cause to it.
 """
 
 from __future__ import annotations
@@ -22,7 +23,17 @@ from pathlib import Path
 from typing import Any
 
 from trustgame.monitor.options import MonitorOptions
-from trustgame.monitor.snapshot import CRITICAL, LEVELS, NOTICE, WARNING, Alert, DiskState, SessionRow
+from trustgame.monitor.snapshot import (
+    CRITICAL,
+    EXPIRED,
+    LEVELS,
+    NOT_RUNNING,
+    NOTICE,
+    WARNING,
+    Alert,
+    DiskState,
+    SessionRow,
+)
 from trustgame.study.live import LiveSession, step_words
 from trustgame.study.reader import SessionInfo, Unreadable
 from trustgame.study.schema import EVENTS_FILE
@@ -78,6 +89,25 @@ def _suspended(row: SessionRow, live: LiveSession, options: MonitorOptions, now:
     reason = f" ({e['reason']})" if e.get("reason") else ""
     return Alert(WARNING, "suspended", f"{row.participant}'s game stopped at {step_words(e.get('at_step'))}{reason}: "
                                        "the same participant ID resumes it", parse_utc(e.get("utc")), row.key)
+
+
+OPEN_WORDS = {"withdraw_dialog": "the withdraw dialog has been open", "stopped": "the game has been stopped (Ctrl+Z)"}
+"""Words for an interruption under way, by cause (``too_small`` is the window rule's)."""
+
+
+def _interrupted_now(row: SessionRow, live: LiveSession, options: MonitorOptions, now: datetime) -> Alert | None:
+    """The game shows an interruption now (its ``interruption_began`` is logged, its end not yet)."""
+    if row.state in (NOT_RUNNING, "suspended", EXPIRED) or not row.in_progress:
+        return None
+    began = next((e for e in live.interruptions if e.get("cause") != "too_small"), None)
+    if began is None:
+        return None
+    cause = str(began.get("cause"))
+    since = parse_utc(began.get("start_utc")) or parse_utc(began.get("utc"))
+    words = OPEN_WORDS.get(cause, f"{cause.replace('_', ' ')} has been under way")
+    length = f" ({duration((now - since).total_seconds())})" if since is not None else ""
+    return Alert(WARNING, "interrupted", f"{row.participant}: {words} since {clock(since)}{length}, at "
+                                         f"{step_words(began.get('step'))}", since, row.key)
 
 
 def _expired(row: SessionRow, live: LiveSession, options: MonitorOptions, now: datetime) -> Alert | None:
@@ -155,7 +185,7 @@ def _window(row: SessionRow, events: Sequence[Mapping[str, Any]], now: datetime)
 SessionRule = Callable[[SessionRow, LiveSession, MonitorOptions, datetime], Alert | None]
 EventRule = Callable[[SessionRow, Sequence[Mapping[str, Any]], datetime], Alert | None]
 
-STATE_RULES: tuple[SessionRule, ...] = (_not_running, _suspended, _idle, _expired)
+STATE_RULES: tuple[SessionRule, ...] = (_not_running, _suspended, _interrupted_now, _idle, _expired)
 """Rules on a session in progress: its row's state (``model.Monitor`` decides it)."""
 
 EVENT_RULES: dict[str, EventRule] = {

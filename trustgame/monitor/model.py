@@ -27,6 +27,7 @@ from trustgame.monitor.options import MonitorOptions
 from trustgame.monitor.snapshot import (
     EXPIRED,
     IDLE,
+    INTERRUPTED,
     NOT_RUNNING,
     PLAYING,
     Alert,
@@ -150,6 +151,8 @@ class Monitor:
             return SUSPENDED
         if live.process != OVER and _lock_held(info) is False:
             return NOT_RUNNING
+        if live.interruptions:
+            return INTERRUPTED.get(str(live.interruptions[0].get("cause")), "interrupted")
         if since is not None and (now - since).total_seconds() > self.options.idle_s:
             return IDLE
         return PLAYING

@@ -21,6 +21,7 @@ from trustgame.monitor.alerts import clock, mib
 from trustgame.monitor.snapshot import (
     CRITICAL,
     IDLE,
+    INTERRUPTED,
     NOT_RUNNING,
     NOTICE,
     PLAYING,
@@ -37,7 +38,10 @@ LEVEL_STYLE = {CRITICAL: "bold red", WARNING: "yellow", NOTICE: "dim"}
 LEVEL_MARK = {CRITICAL: "‼", WARNING: "!", NOTICE: "·"}
 """A symbol per level, so urgency is never told by colour alone."""
 STATE_STYLE = {PLAYING: "green", IDLE: "yellow", "suspended": "yellow", NOT_RUNNING: "bold red",
-               "completed": "", "withdrawn": "magenta", "aborted": "magenta", "expired": "dim"}
+               "completed": "", "withdrawn": "magenta", "aborted": "magenta", "expired": "dim",
+               **dict.fromkeys(INTERRUPTED.values(), "yellow"), "interrupted": "yellow"}
+ON_SCREEN_STATES = frozenset((PLAYING, IDLE, "interrupted", *INTERRUPTED.values()))
+"""States whose step is on the participant's screen now (the ``for`` column counts its time)."""
 
 def elapsed(seconds: float | None) -> str:
     """Time on a screen, compact: "0:07", "12:05", "1:02:03"."""
@@ -58,7 +62,7 @@ def _step(row: SessionRow, now: datetime) -> str:
 
 
 def _on_screen(row: SessionRow, now: datetime) -> str:
-    if row.state not in (PLAYING, IDLE) or row.screen_since is None:
+    if row.state not in ON_SCREEN_STATES or row.screen_since is None:
         return DASH
     return elapsed((now - row.screen_since).total_seconds())
 

@@ -22,7 +22,7 @@ class Alert:
     level: str
     rule: str
     """Which rule raised it (``idle``, ``not_running``, ``suspended``, ``withdrew``, ``aborted``,
-    ``expired``, ``interruption``, ``window``, ``unreadable``, ``disk``)."""
+    ``expired``, ``interruption``, ``interrupted``, ``window``, ``unreadable``, ``disk``)."""
     text: str
     """One sentence for the researcher: who, what, where in the session, and what to do if anything.
     It holds text read from the sessions folder: show it only through ``trustgame.study.printable``."""
@@ -32,7 +32,10 @@ class Alert:
 
 
 PLAYING, IDLE, NOT_RUNNING, EXPIRED = "playing", "idle", "not running", "expired"
-"""States of a session in progress, besides ``suspended`` (see :attr:`SessionRow.state`)."""
+"""States of a session in progress, besides ``suspended`` and :data:`INTERRUPTED` (see :attr:`SessionRow.state`)."""
+INTERRUPTED: dict[str, str] = {"withdraw_dialog": "dialog open", "too_small": "too small", "stopped": "stopped"}
+"""The state of a session in progress whose game shows an interruption now, by its cause (the oldest
+open one; a cause without a word here is ``interrupted``)."""
 
 
 @dataclass(frozen=True)
@@ -55,8 +58,8 @@ class SessionRow:
     status: str
     """``session.json``'s status: in_progress | completed | aborted | withdrawn."""
     state: str
-    """What the researcher reads: playing, idle, suspended, not running, expired — or the status of an
-    ended session."""
+    """What the researcher reads: playing, idle, dialog open (or another of :data:`INTERRUPTED`), suspended,
+    not running, expired — or the status of an ended session."""
     log_end: int
     """Bytes of ``events.jsonl`` read: it grows with every event (a detail view reloads on it)."""
     level: str | None = None

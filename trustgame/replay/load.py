@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from trustgame.engine.config import rating_to_unit
+from trustgame.study.interruptions import OpenInterruptions
 from trustgame.study.live import step_words
 from trustgame.study.printable import printable, printable_tree
 from trustgame.study.reader import SessionInfo, read_event_log, read_session, read_table
@@ -284,11 +285,30 @@ def _key(event: Mapping[str, Any]) -> tuple[Any, ...]:
     return tuple(key) if isinstance(key, list) else ()
 
 
+BEGAN_WORDS = {"too_small": "the window became too small", "withdraw_dialog": "the withdraw dialog opened",
+               "stopped": "the game was stopped (Ctrl+Z)"}
+"""How an interruption that never ended began, by cause (``schema.INTERRUPTION_CAUSES``)."""
+
+
+def _unended(began: Mapping[str, Any], cut: bool) -> str:
+    """An interruption without an end: ``cut`` when a later process took over (its own stopped with it
+    open: a kill or a crash); else the log's last word on it (the game may still be showing it)."""
+    cause = str(began.get("cause"))
+    when = str(began.get("start_utc") or began.get("utc", ""))[:19].replace("T", " ")
+    fate = ("was still open when its process stopped (no end logged)" if cut else
+            "has not ended in the log: it is open now if the game is running, else its process stopped with it open")
+    return f"{BEGAN_WORDS.get(cause, cause.replace('_', ' ') + ' began')} at {step_words(began.get('step'))}, {when} UTC, and {fate}"
+
+
 def _session_notes(events: list[dict[str, Any]]) -> list[str]:
-    notes = []
+    notes: list[str] = []
+    pairing = OpenInterruptions()
     for e in events:
         kind = e.get("kind")
         when = str(e.get("utc", ""))[:19].replace("T", " ")
+        found = pairing.feed(e)
+        if found is not None and found[0] == "cut":
+            notes.extend(_unended(began, cut=True) for began in found[1])
         if kind == "suspend":
             notes.append(f"suspended at {step_words(e.get('at_step'))} ({e.get('reason', '?')}), {when} UTC")
         elif kind == "resume":
@@ -300,7 +320,7 @@ def _session_notes(events: list[dict[str, Any]]) -> list[str]:
             notes.append(f"pilot jump from {step_words(e.get('key'))} to {step_words(e.get('to'))}"
                          + (f" ({skipped} site{'s' if skipped != 1 else ''} skipped, not recorded)" if skipped else "")
                          + f", {when} UTC")
-    return notes
+    return notes + [_unended(began, cut=False) for began in pairing.open.values()]
 
 
 def _build_missions(session: SessionInfo, events, trials, mission_rows, q_rows) -> tuple[MissionReplay, ...]:

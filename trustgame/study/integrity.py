@@ -23,6 +23,7 @@ from typing import Any
 
 from trustgame.study import schema
 from trustgame.study.config import StudyConfig
+from trustgame.study.interruptions import OpenInterruptions
 from trustgame.study.reader import EventLog, SessionInfo, Table, read_session_file
 from trustgame.study.recorder import cell_text
 from trustgame.study.validation import StudyError
@@ -278,10 +279,12 @@ def _grouped(problems: list[Problem]) -> list[Problem]:
 
 # -- the event log ---------------------------------------------------------------------------------------
 
-def check_events(path: Path, log: EventLog, status: str, run_mode: str | None = None) -> list[Problem]:
+def check_events(path: Path, log: EventLog, status: str, run_mode: str | None = None,
+                 schema_version: int | None = None) -> list[Problem]:
     """Events are numbered 0, 1, 2 … in order, of documented kinds with readable times, the log says
-    what ``status`` says (an ``end``, ``withdraw`` or ``abort`` event), and only a pilot session jumps."""
-    problems = []
+    what ``status`` says (an ``end``, ``withdraw`` or ``abort`` event), only a pilot session jumps, and
+    the interruptions pair up (:func:`check_interruptions`)."""
+    problems = check_interruptions(path, log, schema_version)
     if run_mode is not None and run_mode != "pilot":
         problems += [Problem(path, f"event seq {e['seq']}: a {schema.JUMP_EVENT} in a {run_mode} session (only pilot "
                                    "sessions jump)") for e in log.events if e.get("kind") == schema.JUMP_EVENT]
@@ -304,6 +307,30 @@ def check_events(path: Path, log: EventLog, status: str, run_mode: str | None = 
     if status == "in_progress" and kinds & {"end", "withdraw", "abort"}:
         problems.append(Problem(path, "status in_progress but the log says the session ended",
                                 repairable="end" in kinds and not kinds & {"withdraw", "abort"}))
+    return problems
+
+
+def check_interruptions(path: Path, log: EventLog, schema_version: int | None) -> list[Problem]:
+    """Each ``interruption_began`` opens a cause not open already, and — from schema version 6, which
+    logs the beginnings — each ``interruption`` but a ``suspended`` one ends a beginning of its cause and
+    ``start_utc``. A beginning without an end is not a problem: its process stopped with it open
+    (``trustgame.study.interruptions``)."""
+    problems = []
+    pairing = OpenInterruptions()
+    logs_beginnings = (schema_version or 0) >= schema.LIVE_INTERRUPTION_SINCE
+    for event in log.events:
+        found = pairing.feed(event)
+        if found is None:
+            continue
+        what, earlier = found
+        cause = event.get("cause")
+        if what == "again":
+            problems.append(Problem(path, f"event seq {event['seq']}: interruption {cause} began again while the one "
+                                          f"of event seq {earlier.get('seq')} is open"))
+        elif what == "unmatched" and logs_beginnings and cause != "suspended":
+            problems.append(Problem(path, f"event seq {event['seq']}: interruption {cause} ended, but its "
+                                          f"{schema.INTERRUPTION_BEGAN} is not in the log (none open of that cause "
+                                          f"since {event.get('start_utc')})"))
     return problems
 
 

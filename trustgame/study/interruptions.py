@@ -2,10 +2,12 @@
 
 A driver tells the Protocol when something covers the step being answered — the "please enlarge your
 window" notice, the withdraw dialog, the process stopped with Ctrl+Z — and when the step is back
-(``Protocol.interruption_began`` / ``interruption_ended``). Each becomes one ``interruption`` event
-when it ends; the mission clock stands still meanwhile; and every answer records, next to its response
-time, how many seconds of its response window were interrupted (``interrupted_s``). Response times are
-not corrected: the analysis decides what to do with ``rt_s − interrupted_s`` (the codebook says so).
+(``Protocol.interruption_began`` / ``interruption_ended``). Each is logged (fsynced) when it begins, as an
+``interruption_began`` event, so someone watching the live session sees it open, and again when it ends,
+as an ``interruption`` event with its length; the mission clock stands still meanwhile; and every answer
+records, next to its response time, how many seconds of its response window were interrupted
+(``interrupted_s``). Response times are not corrected: the analysis decides what to do with
+``rt_s − interrupted_s`` (the codebook says so).
 
 A session that was left and resumed is one ``suspended`` interruption, logged by the welcome-back step
 (``step_kinds.WelcomeBackKind``) when the participant goes on: from :func:`left_at` until then.
@@ -13,18 +15,27 @@ A session that was left and resumed is one ``suspended`` interruption, logged by
 Two interruptions at once (a dialog open while the window is too small) are two events, but their
 seconds count once: :class:`Interruptions` adds up the time *anything* was open. An interruption still
 open when the step is answered goes on into the next step's window.
+
+A process that dies with an interruption open (a kill, a crash) leaves its ``interruption_began`` without
+an end. That is never repaired: the next process (its ``start`` or ``resume``) has nothing open, the
+resume's ``suspended`` interruption covers the gap from the dead process's last event, and no answer
+counts the unended one's seconds. :class:`OpenInterruptions` reads a log by that rule, for the live
+monitor, ``trustgame verify`` and replay alike.
 """
 
 from __future__ import annotations
 
 import datetime
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from trustgame.study import schema
 from trustgame.study.session_state import SessionState
 from trustgame.study.timestamps import format_utc, utc_now
+
+NEW_PROCESS_EVENTS = frozenset({"start", "resume"})
+"""A process starts showing the session: whatever the one before had open ended with it, unlogged."""
 
 
 @dataclass(frozen=True)
@@ -112,12 +123,17 @@ class ResponseWindow:
         """Seconds of the window up to clock time ``t`` that were interrupted."""
         return self._gaps.covered(t)
 
-    def begin(self, cause: str, age_s: float, step: Sequence[Any]) -> None:
-        """``cause`` took ``step`` away ``age_s`` ago: the mission clock stops, unless something already had."""
+    def begin(self, cause: str, age_s: float, step: Sequence[Any]) -> dict[str, Any] | None:
+        """``cause`` took ``step`` away ``age_s`` ago: the mission clock stops, unless something already had.
+        The ``interruption_began`` event's fields; None if ``cause`` was open already (it goes on)."""
+        if cause in self._gaps.open:
+            return None
         now = self._clock()
         t = self._at(age_s, float("-inf"), now)
-        if self._gaps.begin(Opened(cause, t, self._utc_at(t, now), tuple(step))):
+        opened = Opened(cause, t, self._utc_at(t, now), tuple(step))
+        if self._gaps.begin(opened):
             self.hold(max(t, self.shown_at))
+        return {"cause": cause, "start_utc": opened.start_utc, "step": list(opened.step)}
 
     def end(self, cause: str, age_s: float, step: Sequence[Any]) -> dict[str, Any] | None:
         """``cause`` is over (``step`` is on screen now): the ``interruption`` event's fields, None if it
@@ -192,3 +208,34 @@ def left_at(events: Sequence[dict[str, Any]], answer_kinds: Collection[str]) -> 
             break
         before = event
     return None if before is None else str(before.get("utc"))
+
+
+class OpenInterruptions:
+    """The interruptions open at each point of a session's log, read event by event (:meth:`feed`)."""
+
+    def __init__(self) -> None:
+        self.open: dict[str, Mapping[str, Any]] = {}
+        """Cause → its ``interruption_began`` event, for the interruptions under way."""
+
+    def feed(self, event: Mapping[str, Any]) -> tuple[str, Any] | None:
+        """Take the next event; what it meant for the pairing, when it was more than an ordinary step:
+        ``("again", began)`` — a second beginning of a cause open since ``began``; ``("unmatched", None)``
+        — an ``interruption`` ended that no open beginning matches (same cause and ``start_utc``; before
+        schema version 6, and for ``suspended``, there is none); ``("cut", [began, …])`` — a new process,
+        so these never ended."""
+        kind = event.get("kind")
+        cause = str(event.get("cause"))
+        if kind == schema.INTERRUPTION_BEGAN:
+            earlier = self.open.get(cause)
+            self.open[cause] = event
+            return ("again", earlier) if earlier is not None else None
+        if kind == "interruption":
+            began = self.open.get(cause)
+            if began is not None and began.get("start_utc") == event.get("start_utc"):
+                del self.open[cause]
+                return None
+            return "unmatched", None
+        if kind in NEW_PROCESS_EVENTS and self.open:
+            cut, self.open = list(self.open.values()), {}
+            return "cut", cut
+        return None

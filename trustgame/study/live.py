@@ -7,6 +7,8 @@ the session's plan not yet answered, shown since that answer (or that ``start`` 
 logged; a pilot jump (a ``jump`` event) moves it on to the step it landed at. The plan is the session's own, rebuilt from the study configuration recorded in its
 ``session.json`` (:func:`planned_keys`), so a study file changed since does not move anyone. What the log
 does not say can't be known from it: a participant reading slowly and a window left open look alike.
+An interruption under way (the withdraw dialog open now, the window too small) is in the log from when
+it begins (schema version 6 on; :attr:`LiveSession.interruptions`).
 
 :class:`LiveSession` is fed the events an :class:`~trustgame.study.reader.EventFollower` returns and
 keeps only a summary (and the events of the kinds it is asked to keep), never the whole log.
@@ -19,6 +21,7 @@ from typing import Any
 
 from trustgame.study import step_kinds
 from trustgame.study.config import StudyConfig
+from trustgame.study.interruptions import OpenInterruptions
 from trustgame.study.reader import SessionInfo
 from trustgame.study.schema import JUMP_EVENT
 from trustgame.study.validation import StudyError
@@ -121,6 +124,13 @@ class LiveSession:
         """The last start, resume, suspend, end, withdraw or abort event."""
         self.kept: list[Mapping[str, Any]] = []
         self.events = 0
+        self._open = OpenInterruptions()
+
+    @property
+    def interruptions(self) -> tuple[Mapping[str, Any], ...]:
+        """The ``interruption_began`` events of the interruptions under way, oldest first (a new process
+        has none: what the one before had open went with it)."""
+        return tuple(sorted(self._open.open.values(), key=lambda e: str(e.get("start_utc"))))
 
     def feed(self, events: Iterable[Mapping[str, Any]]) -> None:
         for e in events:
@@ -129,6 +139,7 @@ class LiveSession:
             self.last_event = e
             if kind in self._keep:
                 self.kept.append(e)
+            self._open.feed(e)
             if kind in ANSWER_EVENTS and isinstance(e.get("key"), list):
                 self.answered += 1
                 self.screen_since = _text(e.get("utc")) or self.screen_since

@@ -230,11 +230,15 @@ class Protocol:
     def interruption_began(self, cause: str, *, age_s: float = 0.0) -> None:
         """Something took the current step away from the participant (``schema.INTERRUPTION_CAUSES``):
         the mission clock stops until :meth:`interruption_ended`, and the seconds count in the answer's
-        ``interrupted_s`` (``interruptions.py``). A cause already open goes on (ignored); after the End
-        there is nothing to interrupt. ``age_s`` as in :meth:`answer`."""
+        ``interrupted_s`` (``interruptions.py``). It is logged at once (an ``interruption_began`` event,
+        fsynced), so a monitor sees it open. A cause already open goes on (ignored); after the End there
+        is nothing to interrupt. ``age_s`` as in :meth:`answer`; ``StorageError`` if it could not be logged."""
         interruptions.check_cause(cause)
-        if not self.finished and not self._guard.broken:
-            self._window.begin(cause, age_s, self._course.shown_key())
+        fields = None if self.finished or self._guard.broken else self._window.begin(
+            cause, age_s, self._course.shown_key())
+        if fields is not None:
+            with self._guard:
+                self.recorder.append_event(schema.INTERRUPTION_BEGAN, **fields)
 
     def interruption_ended(self, cause: str, *, age_s: float = 0.0) -> dict[str, Any] | None:
         """The step is back: log the interruption (one ``interruption`` event) and return it; None if

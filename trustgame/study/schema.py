@@ -18,7 +18,7 @@ from typing import Any
 from trustgame.engine.config import STRATEGIES
 from trustgame.study.timestamps import parse_utc
 
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 """Bumped whenever a column is added, removed or changes meaning (:data:`SCHEMA_CHANGES` says what each did)."""
 
 SCHEMA_CHANGES: dict[int, str] = {
@@ -29,10 +29,13 @@ SCHEMA_CHANGES: dict[int, str] = {
     4: ("session.json: environment (transport, terminal, platform, checkout) and numba in versions; events: resize, "
         "and the resume event's environment."),
     5: "events: welcome_back (the notice a resumed session shows first) and the suspended interruption.",
+    6: ("events: interruption_began, logged (fsynced) when an interruption begins, so a live monitor sees it "
+        "open; the interruption event at its end is unchanged. One without its end was open when its process "
+        "stopped."),
 }
 """The changelog of the data contract: what each schema version added or changed."""
 
-READABLE_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3, 4, 5)
+READABLE_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
 """Versions this version reads, verifies and resumes: a session keeps the columns of the version that
 created it (:func:`csv_columns`)."""
 
@@ -357,6 +360,10 @@ SESSION_KEYS: dict[str, str] = {
 
 JUMP_EVENT = "jump"
 """The event a pilot jump logs (``trustgame.study.jumps``)."""
+INTERRUPTION_BEGAN = "interruption_began"
+"""The event logged when an interruption begins (``trustgame.study.interruptions``); ``interruption`` when it ends."""
+LIVE_INTERRUPTION_SINCE = 6
+"""The first schema version whose sessions log every interruption but ``suspended`` when it begins."""
 
 EVENT_TYPES: dict[str, str] = {
     "consent": "Consent given (or declined, then followed by 'withdraw')",
@@ -396,7 +403,15 @@ EVENT_TYPES: dict[str, str] = {
                      "interruption_causes), start_utc, end_utc, duration_s, step (the key of the step shown when "
                      "it began) and end_step (only when it ended at another step). The mission clock stood still "
                      "meanwhile, and each answer's interrupted_s counts the seconds of its response window that "
-                     "any interruption covered (overlapping ones once)"),
+                     "any interruption covered (overlapping ones once). Since schema version 6 every cause but "
+                     "suspended has its interruption_began earlier in the log, with the same cause and start_utc"),
+    INTERRUPTION_BEGAN: ("An interruption began (schema version 6 on): cause, start_utc, step (the key of the step "
+                         "shown), logged and fsynced at once, so a live monitor sees it open; its end is the "
+                         "interruption event of the same cause and start_utc. None is logged for suspended (the "
+                         "suspend event is its beginning), and a stop (Ctrl+Z) is logged when the process is "
+                         "continued. One with no end was still open when its process stopped (a kill or a "
+                         "crash): the resume's suspended interruption covers from its process's last event on, "
+                         "so no answer counts its seconds"),
 }
 """Documented kinds of ``events.jsonl`` lines. Every line also has ``seq`` (0, 1, 2 … per session),
 ``utc`` (ISO 8601 wall clock) and ``mono`` (monotonic clock seconds of the recording process)."""

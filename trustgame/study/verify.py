@@ -55,7 +55,7 @@ def verify_session(folder: Path | str) -> Verdict:
     problems += found
     events_path = folder / schema.EVENTS_FILE
     log = read_event_log(folder)
-    problems += integrity.check_events(events_path, log, info.status, info.run_mode)
+    problems += integrity.check_events(events_path, log, info.status, info.run_mode, info.schema_version)
     rebuilt = None
     if study is not None and all((folder / n).is_file() for n in schema.SESSION_FILES):
         try:

@@ -343,8 +343,8 @@ def test_an_interruption_under_way_shows_live_until_it_ends_or_its_process_dies(
     assert row.state == "dialog open" and row.level == WARNING
     (open_now,) = alerts_of(snap, "interrupted")
     assert open_now.level == WARNING and open_now.session == row.key and open_now.when == since
-    assert open_now.text == (f"P12: the withdraw dialog has been open since {since:%H:%M:%S} (2 min 05 s), at "
-                             "mission 1, site 2 (choice)")
+    assert open_now.text == "P12: the withdraw dialog has been open for 2 min 05 s, at mission 1, site 2 (choice)"
+    assert rules.clock(open_now.when) == f"{since:%H:%M:%S}"  # since when leads its line
     table = dict(zip([c.key for c in columns(snap)], cells(row, columns(snap), snap.taken), strict=True))
     assert str(table["state"]) == "! dialog open" and table["step"] == "M1 S2 choice"
     assert alerts_of(snap, "idle") == []  # the dialog says more than "idle"

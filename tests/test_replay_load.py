@@ -276,8 +276,7 @@ def test_an_interruption_a_kill_left_open_is_a_note(tmp_path):
     proto.close()  # killed with the dialog open
     (note,) = [n for n in load_session(proto.session_dir).notes if "withdraw dialog" in n]
     assert note.startswith("the withdraw dialog opened at mission 1, site 1 (choice), ")
-    assert note.endswith("UTC, and has not ended in the log: it is open now if the game is running, else its "
-                         "process stopped with it open")
+    assert note.endswith("UTC, and has no end in the log (open now, or its process stopped with it open)")
     Protocol.start(tiny_study(), tmp_path, "R9", "sim").close()  # resumed: the next process took over
     (note,) = [n for n in load_session(proto.session_dir).notes if "withdraw dialog" in n]
     assert note.endswith("UTC, and was still open when its process stopped (no end logged)")

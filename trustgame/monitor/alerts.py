@@ -105,9 +105,9 @@ def _interrupted_now(row: SessionRow, live: LiveSession, options: MonitorOptions
     cause = str(began.get("cause"))
     since = parse_utc(began.get("start_utc")) or parse_utc(began.get("utc"))
     words = OPEN_WORDS.get(cause, f"{cause.replace('_', ' ')} has been under way")
-    length = f" ({duration((now - since).total_seconds())})" if since is not None else ""
-    return Alert(WARNING, "interrupted", f"{row.participant}: {words} since {clock(since)}{length}, at "
-                                         f"{step_words(began.get('step'))}", since, row.key)
+    length = f" for {duration((now - since).total_seconds())}" if since is not None else ""
+    return Alert(WARNING, "interrupted", f"{row.participant}: {words}{length}, at {step_words(began.get('step'))}",
+                 since, row.key)  # since when leads the alert's line
 
 
 def _expired(row: SessionRow, live: LiveSession, options: MonitorOptions, now: datetime) -> Alert | None:

@@ -296,7 +296,7 @@ def _unended(began: Mapping[str, Any], cut: bool) -> str:
     cause = str(began.get("cause"))
     when = str(began.get("start_utc") or began.get("utc", ""))[:19].replace("T", " ")
     fate = ("was still open when its process stopped (no end logged)" if cut else
-            "has not ended in the log: it is open now if the game is running, else its process stopped with it open")
+            "has no end in the log (open now, or its process stopped with it open)")
     return f"{BEGAN_WORDS.get(cause, cause.replace('_', ' ') + ' began')} at {step_words(began.get('step'))}, {when} UTC, and {fate}"
 
 

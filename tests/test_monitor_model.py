@@ -5,6 +5,7 @@ the screen writes (sanitised)."""
 from __future__ import annotations
 
 import json
+import os
 from datetime import timedelta
 from pathlib import Path
 
@@ -363,3 +364,58 @@ def test_an_interruption_under_way_shows_live_until_it_ends_or_its_process_dies(
         assert by_participant(snap)["P12"].state == "playing" and alerts_of(snap, "interrupted") == []
     finally:
         resumed.close()
+
+
+def _as_if_on(lock: Path, host: str, heartbeat_age_s: float | None, **changes) -> None:
+    """The lock as a game on another machine sharing the folder left it, its heartbeat ``heartbeat_age_s``
+    seconds old (None: a lock that records no heartbeat, as older versions wrote)."""
+    import time
+
+    owner = json.loads(lock.read_text()) | {"host": host, "pid": 999_999} | changes
+    if heartbeat_age_s is None:
+        owner.pop("heartbeat_s", None)
+    lock.write_text(json.dumps(owner))
+    stamp = time.time() - (heartbeat_age_s or 0.0)
+    os.utime(lock, (stamp, stamp))
+
+
+def test_a_game_on_another_host_is_running_while_its_heartbeat_is_fresh(tmp_path, clock):
+    """Sessions on a folder shared by several machines: the monitor can't check another host's pid, so it
+    reads the heartbeat the running game refreshes and says where the game runs — honestly "unknown" when
+    the lock records none."""
+    import time
+
+    from trustgame.study.participants import lock_path
+
+    clock.at(0)
+    proto, drv = start(tmp_path, "P13", order=0)
+    play(proto, drv, at(steps.Site, 1, 1))
+    proto.close()
+    lock = lock_path(tmp_path, "real", "P13")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    lock.write_text(json.dumps({"pid": 1, "time_utc": "x", "participant_id": "P13", "run_mode": "real",
+                                "heartbeat_s": 10.0}))
+    wall = {"t": time.time()}
+    opts = MonitorOptions(sessions_root=tmp_path)
+    m = Monitor(opts, clock=lambda: BASE + timedelta(seconds=60), disk=lambda p: ROOMY,
+                wall=lambda: wall["t"])
+    _as_if_on(lock, "lab-pc-2", 4)
+    snap = m.poll()
+    row = by_participant(snap)["P13"]
+    assert row.state == "playing" and row.host == "lab-pc-2" and alerts_of(snap, "not_running") == []
+    table = dict(zip([c.key for c in columns(snap)], cells(row, columns(snap), snap.taken), strict=True))
+    assert table["host"] == "lab-pc-2"
+    wall["t"] += 45  # no heartbeat for 49 s, three and more intervals: the game is gone
+    snap = m.poll()
+    (lost,) = alerts_of(snap, "not_running")
+    assert by_participant(snap)["P13"].state == "not running"
+    assert "P13's game on lab-pc-2 is not running (no heartbeat for 49 s)" in lost.text
+    os.utime(lock)  # a heartbeat after all (a clock or a network that was late): it runs
+    wall["t"] = time.time()
+    assert by_participant(m.poll())["P13"].state == "playing"
+    _as_if_on(lock, "lab-pc-2", None)
+    snap = m.poll()
+    assert by_participant(snap)["P13"].state == "unknown"
+    (unknown,) = alerts_of(snap, "unknown")
+    assert unknown.level == NOTICE and "P13's game is on lab-pc-2" in unknown.text
+    assert "records no heartbeat" in unknown.text

@@ -245,3 +245,42 @@ def test_two_processes_taking_over_one_stale_lock_at_once_one_wins(tmp_path):
             proc.join()
         assert got == ["refused"] * 3 + ["took"]
         path.unlink()
+
+
+def test_a_running_game_refreshes_its_lock_as_a_heartbeat_without_fsync(tmp_path, monkeypatch):
+    """A lock on a folder shared by several machines: its host and its heartbeat interval are recorded,
+    and heartbeat() moves its modification time on — one utime, never an fsync."""
+    import time
+
+    with participant_lock(tmp_path, "real", "P01") as lock:
+        info = json.loads(lock.path.read_text())
+        assert info["host"] == socket.gethostname() and info["heartbeat_s"] == participants.HEARTBEAT_S > 0
+        os.utime(lock.path, (time.time() - 600, time.time() - 600))
+        monkeypatch.setattr(os, "fsync", lambda fd: pytest.fail("a heartbeat must not fsync"))
+        participants.heartbeat(lock)
+        assert abs(lock.path.stat().st_mtime - time.time()) < 5
+        assert json.loads(lock.path.read_text()) == info  # the lock's contents are untouched
+    participants.heartbeat(lock)  # released: nothing to refresh, and no error
+    assert not lock.path.exists()
+
+
+def test_a_lock_seen_from_another_host_is_told_by_its_heartbeat(tmp_path):
+    """Another machine's game can't be asked for its pid: a fresh heartbeat says it runs there, a stale one
+    that it does not, and a lock that records no heartbeat (an older version's) can't be told."""
+    import time
+
+    path = lock_path(tmp_path, "real", "P02")
+    path.parent.mkdir(parents=True)
+    owner = {"pid": 1, "host": "lab-pc-2", "time_utc": "2026-03-02T09:00:00Z", "heartbeat_s": 10.0,
+             "participant_id": "P02", "run_mode": "real"}
+    path.write_text(json.dumps(owner))
+    view = participants.read_lock(tmp_path, "real", "P02")
+    assert (view.host, view.same_host, view.alive, view.heartbeat_s) == ("lab-pc-2", False, None, 10.0)
+    assert abs(view.heartbeat - time.time()) < 5
+    assert participants.read_lock(tmp_path, "real", "P03").exists is False
+    mine = participants.acquire(tmp_path, "real", "P04")
+    try:
+        view = participants.read_lock(tmp_path, "real", "P04")
+        assert view.same_host and view.alive is True and view.host == socket.gethostname()
+    finally:
+        participants.release(mine)

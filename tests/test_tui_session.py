@@ -134,3 +134,26 @@ async def test_sigterm_suspends_and_the_session_resumes(tmp_path: Path) -> None:
     again = make_app(study=study, sessions_root=tmp_path, participant_id="TUI03", run_mode="sim")
     assert Path(again.protocol.session_dir) == session_dir
     assert not isinstance(again.protocol.step, (steps.Consent, steps.End))
+
+
+async def test_the_running_game_refreshes_its_lock_as_a_heartbeat(tmp_path: Path, monkeypatch) -> None:
+    """A monitor on another machine tells a running game by its lock's heartbeat: the App refreshes it
+    every participants.HEARTBEAT_S seconds while the session is shown."""
+    import os
+    import time
+
+    from trustgame.study import participants
+
+    monkeypatch.setattr(participants, "HEARTBEAT_S", 0.1)
+    app = make_app(study=studies.tiny_study(3, threats=1), sessions_root=tmp_path, participant_id="HB1",
+                   run_mode="real", mode=STILL)
+    lock = participants.lock_path(tmp_path, "real", "HB1")
+    old = time.time() - 600
+    os.utime(lock, (old, old))
+    async with app.run_test(size=(80, 24)) as pilot:
+        for _ in range(50):
+            await pilot.pause(0.1)
+            if lock.stat().st_mtime > old + 300:
+                break
+        assert lock.stat().st_mtime > old + 300, "the lock was never refreshed"
+        await pilot.press("ctrl+c")

@@ -29,6 +29,7 @@ from trustgame.monitor.snapshot import (
     LEVELS,
     NOT_RUNNING,
     NOTICE,
+    UNKNOWN,
     WARNING,
     Alert,
     DiskState,
@@ -74,11 +75,26 @@ def _idle(row: SessionRow, live: LiveSession, options: MonitorOptions, now: date
 
 
 def _not_running(row: SessionRow, live: LiveSession, options: MonitorOptions, now: datetime) -> Alert | None:
-    if row.state != "not running":
+    if row.state != NOT_RUNNING:
         return None
+    if row.elsewhere:  # told by its heartbeat; only its own machine can take its lock over
+        return Alert(CRITICAL, "not_running",
+                     f"{row.participant}'s game on {row.host} is not running (no heartbeat for "
+                     f"{duration(row.silent_s)}) and saved no stop (a crash, a kill, the machine or its network "
+                     f"down?) at {_where(row, live)}: start {row.participant} again on {row.host} to resume; every "
+                     "answer is on disk", row.last_event, row.key)
     return Alert(CRITICAL, "not_running",
                  f"{row.participant}'s game is not running and saved no stop (a crash or a kill?) at "
                  f"{_where(row, live)}: start {row.participant} again to resume; every answer is on disk",
+                 row.last_event, row.key)
+
+
+def _unknown(row: SessionRow, live: LiveSession, options: MonitorOptions, now: datetime) -> Alert | None:
+    if row.state != UNKNOWN:
+        return None
+    return Alert(NOTICE, "unknown",
+                 f"{row.participant}'s game is on {row.host} (its lock says so), but whether it still runs can't be "
+                 f"told from here: its lock records no heartbeat (an older trustgame); look at {row.host}",
                  row.last_event, row.key)
 
 
@@ -185,7 +201,7 @@ def _window(row: SessionRow, events: Sequence[Mapping[str, Any]], now: datetime)
 SessionRule = Callable[[SessionRow, LiveSession, MonitorOptions, datetime], Alert | None]
 EventRule = Callable[[SessionRow, Sequence[Mapping[str, Any]], datetime], Alert | None]
 
-STATE_RULES: tuple[SessionRule, ...] = (_not_running, _suspended, _interrupted_now, _idle, _expired)
+STATE_RULES: tuple[SessionRule, ...] = (_not_running, _unknown, _suspended, _interrupted_now, _idle, _expired)
 """Rules on a session in progress: its row's state (``model.Monitor`` decides it)."""
 
 EVENT_RULES: dict[str, EventRule] = {

@@ -10,6 +10,12 @@ last activity (its last event, or ``session.json`` written) is within ``recent_h
 counterbalancing state is counted over all real sessions by ``trustgame.study.assignment`` itself, so
 it is what the next participant's assignment will see. What a researcher should act on is decided in
 ``alerts.py``.
+
+Whether a game still runs is read from its participant's lock (``participants.read_lock``): on this
+machine by its pid; a lock taken on another machine sharing the folder by its heartbeat — not running
+after :data:`STALE_HEARTBEATS` intervals without one, unknown when the lock records no heartbeat. The
+heartbeat's age is taken from the monitor's own observation once it has seen the lock's time change (so
+clocks that disagree between machines do not matter), and from the file's time until then.
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ import os
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
@@ -30,6 +36,7 @@ from trustgame.monitor.snapshot import (
     INTERRUPTED,
     NOT_RUNNING,
     PLAYING,
+    UNKNOWN,
     Alert,
     DiskState,
     OrderState,
@@ -44,6 +51,8 @@ from trustgame.study.storage import MIN_FREE_BYTES
 from trustgame.study.timestamps import parse_utc, utc_now
 
 _EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
+STALE_HEARTBEATS = 3.0
+"""A game on another machine is taken for gone after this many of its heartbeat intervals without one."""
 
 
 # -- polling ---------------------------------------------------------------------------------------------
@@ -64,10 +73,13 @@ class Monitor:
     """Poll a sessions folder again and again (:meth:`poll`), keeping what makes the next poll cheap."""
 
     def __init__(self, options: MonitorOptions, clock: Callable[[], datetime] = utc_now,
-                 disk: Callable[[Path], DiskState] | None = None) -> None:
-        """``clock`` and ``disk`` (how the time and the disk are read) are replaced only by tests."""
+                 disk: Callable[[Path], DiskState] | None = None, wall: Callable[[], float] = time.time) -> None:
+        """``clock`` (the time shown), ``disk`` and ``wall`` (the clock that files' times are compared
+        with) are replaced only by tests."""
         self.options = options
         self._clock = clock
+        self._wall = wall
+        self._beats: dict[str, tuple[float, float, bool]] = {}  # lock → (its mtime, seen since, seen change)
         self._disk = disk or disk_state
         self._scanner = SessionScanner(options.sessions_root, options.run_modes)
         self._followed: dict[str, _Followed] = {}
@@ -119,6 +131,7 @@ class Monitor:
                 alerts.extend(found)
         for gone in set(self._followed) - kept:
             del self._followed[gone]
+            self._beats.pop(gone, None)
         running = sorted((r for r in rows if r.in_progress), key=lambda r: r.info.sort_key)
         ended = sorted((r for r in rows if not r.in_progress), reverse=True,
                        key=lambda r: (r.last_event or r.info.last_written or _EPOCH, r.info.sort_key))
@@ -135,22 +148,47 @@ class Monitor:
         mission, site = step_place(step or ())
         since = parse_utc(live.screen_since)
         last = parse_utc(live.last_event.get("utc")) if live.last_event is not None else None
+        lock = self._lock(info) if info.status == "in_progress" else _Lock()
         return SessionRow(
             key=str(info.path), info=info, participant=info.participant_id, run_mode=info.run_mode,
             order_index=info.order_index, mission=mission, site=site,
             step=step_name(step) if step is not None else "–", answered=live.answered, planned=live.planned,
             screen_since=since, last_event=last, status=info.status,
-            state=self._state(info, live, since, now), log_end=followed.follower.end, variant=_variant(info))
+            state=self._state(info, live, since, now, lock), log_end=followed.follower.end, variant=_variant(info),
+            host=lock.host, elsewhere=lock.elsewhere, silent_s=lock.silent_s)
 
-    def _state(self, info: SessionInfo, live: LiveSession, since: datetime | None, now: datetime) -> str:
+    def _lock(self, info: SessionInfo) -> _Lock:
+        """Whether the session's game runs, and where, by its lock (``read_lock``; see the module's docstring)."""
+        try:
+            view = participants.read_lock(info.path.parent.parent, info.run_mode, info.participant_id)
+        except ValueError:  # a participant ID or run mode no lock can have (a hand-made session.json)
+            return _Lock()
+        if not view.exists:
+            return _Lock(running=False)
+        if view.same_host or view.host is None:
+            return _Lock(view.alive, view.host)
+        if view.heartbeat is None or view.heartbeat_s is None:
+            return _Lock(None, view.host, elsewhere=True)
+        key, now = str(info.path), self._wall()
+        mtime, seen_since, changed = self._beats.get(key, (view.heartbeat, now, False))
+        if mtime != view.heartbeat:
+            mtime, seen_since, changed = view.heartbeat, now, True
+        self._beats[key] = (mtime, seen_since, changed)
+        silent = now - seen_since if changed else max(now - seen_since, now - mtime)
+        return _Lock(silent <= STALE_HEARTBEATS * view.heartbeat_s, view.host, elsewhere=True, silent_s=silent)
+
+    def _state(self, info: SessionInfo, live: LiveSession, since: datetime | None, now: datetime,
+               lock: _Lock) -> str:
         if info.status != "in_progress":
             return info.status
         if expired(info, now):
             return EXPIRED
         if live.process == SUSPENDED:
             return SUSPENDED
-        if live.process != OVER and _lock_held(info) is False:
+        if live.process != OVER and lock.running is False:
             return NOT_RUNNING
+        if live.process != OVER and lock.running is None and lock.elsewhere:
+            return UNKNOWN
         if live.interruptions:
             return INTERRUPTED.get(str(live.interruptions[0].get("cause")), "interrupted")
         if since is not None and (now - since).total_seconds() > self.options.idle_s:
@@ -158,11 +196,15 @@ class Monitor:
         return PLAYING
 
 
-def _lock_held(info: SessionInfo) -> bool | None:
-    try:
-        return participants.lock_held(info.path.parent.parent, info.run_mode, info.participant_id)
-    except ValueError:  # a participant ID or run mode no lock can have (a hand-made session.json)
-        return None
+@dataclass(frozen=True)
+class _Lock:
+    """What a session's lock says: whether its game runs (None: can't be told), where, and for a game on
+    another machine how long its heartbeat has been silent."""
+
+    running: bool | None = None
+    host: str | None = None
+    elsewhere: bool = False
+    silent_s: float | None = None
 
 
 def _variant(info: SessionInfo) -> str | None:

@@ -37,7 +37,7 @@ DASH = "–"
 LEVEL_STYLE = {CRITICAL: "bold red", WARNING: "yellow", NOTICE: "dim"}
 LEVEL_MARK = {CRITICAL: "‼", WARNING: "!", NOTICE: "·"}
 """A symbol per level, so urgency is never told by colour alone."""
-STATE_STYLE = {PLAYING: "green", IDLE: "yellow", "suspended": "yellow", NOT_RUNNING: "bold red",
+STATE_STYLE = {PLAYING: "green", IDLE: "yellow", "suspended": "yellow", NOT_RUNNING: "bold red", "unknown": "yellow",
                "completed": "", "withdrawn": "magenta", "aborted": "magenta", "expired": "dim",
                **dict.fromkeys(INTERRUPTED.values(), "yellow"), "interrupted": "yellow"}
 ON_SCREEN_STATES = frozenset((PLAYING, IDLE, "interrupted", *INTERRUPTED.values()))
@@ -121,6 +121,8 @@ COLUMNS: tuple[Column, ...] = (
     Column("last", "last event", lambda r, now: clock(r.last_event)),
     Column("order", "order", _order),
     Column("done", "done", _progress, optional=True),
+    Column("host", "host", lambda r, now: printable(r.host or DASH), shown=lambda snapshot: any(
+        r.elsewhere for r in snapshot.rows), optional=True),
     Column("variant", "overrides", lambda r, now: _short(printable(r.variant or ""), VARIANT_WIDTH), shown=_variants,
            optional=True),
     Column("started", "started", lambda r, now: clock(r.info.created), optional=True),

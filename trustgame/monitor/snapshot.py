@@ -22,7 +22,7 @@ class Alert:
     level: str
     rule: str
     """Which rule raised it (``idle``, ``not_running``, ``suspended``, ``withdrew``, ``aborted``,
-    ``expired``, ``interruption``, ``interrupted``, ``window``, ``unreadable``, ``disk``)."""
+    ``expired``, ``interruption``, ``interrupted``, ``unknown``, ``window``, ``unreadable``, ``disk``)."""
     text: str
     """One sentence for the researcher: who, what, where in the session, and what to do if anything.
     It holds text read from the sessions folder: show it only through ``trustgame.study.printable``."""
@@ -31,7 +31,7 @@ class Alert:
     """The session folder it is about (a row's key), if any."""
 
 
-PLAYING, IDLE, NOT_RUNNING, EXPIRED = "playing", "idle", "not running", "expired"
+PLAYING, IDLE, NOT_RUNNING, EXPIRED, UNKNOWN = "playing", "idle", "not running", "expired", "unknown"
 """States of a session in progress, besides ``suspended`` and :data:`INTERRUPTED` (see :attr:`SessionRow.state`)."""
 INTERRUPTED: dict[str, str] = {"withdraw_dialog": "dialog open", "too_small": "too small", "stopped": "stopped"}
 """The state of a session in progress whose game shows an interruption now, by its cause (the oldest
@@ -59,7 +59,8 @@ class SessionRow:
     """``session.json``'s status: in_progress | completed | aborted | withdrawn."""
     state: str
     """What the researcher reads: playing, idle, dialog open (or another of :data:`INTERRUPTED`), suspended,
-    not running, expired — or the status of an ended session."""
+    not running, unknown (a game on another machine that records no heartbeat), expired — or the status of
+    an ended session."""
     log_end: int
     """Bytes of ``events.jsonl`` read: it grows with every event (a detail view reloads on it)."""
     level: str | None = None
@@ -67,6 +68,13 @@ class SessionRow:
     variant: str | None = None
     """A session run with command-line overrides (a variant of its study): ``key=value, …``; the table's
     ``variant`` column appears as soon as a row has one."""
+    host: str | None = None
+    """The machine whose game holds the session's lock (None: no lock, or one that can't be read)."""
+    elsewhere: bool = False
+    """That machine is not the monitor's: whether its game runs is told by its heartbeat; the table's
+    ``host`` column appears as soon as a row has one."""
+    silent_s: float | None = None
+    """A game elsewhere: seconds since its last heartbeat the monitor knows of."""
 
     @property
     def in_progress(self) -> bool:

@@ -6,6 +6,11 @@ second terminal resuming a session that is still being played — while a lock l
 process on this machine is recognised and taken over: its pid is dead, or (where the system says when a
 process started) the pid now belongs to a process started at another time — a lab PC that runs for
 weeks reuses pids.
+
+A lock records the host it was taken on. A pid means nothing on another machine, so for sessions on a
+folder shared by several machines the running game refreshes its lock's modification time every
+:data:`HEARTBEAT_S` seconds (:func:`heartbeat`: one ``utime``, no fsync), and :func:`read_lock` gives a
+watcher on any machine what it needs to tell a live game from a dead one.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import socket
 import stat
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -39,6 +44,8 @@ ID_RULE = (f"1 to {PARTICIPANT_ID_MAX} characters, each a letter A–Z or a–z,
            "not starting with '-'")
 """The rule in words, for the CLI's refusals and the entry screen alike."""
 LOCK_DIR = ".locks"
+HEARTBEAT_S = 10.0
+"""How often a running game refreshes its lock (recorded in the lock as ``heartbeat_s``)."""
 _UNREADABLE_GRACE_S = 10.0  # a lock file being written right now may briefly be empty
 
 
@@ -211,19 +218,46 @@ def _is_stale(path: Path, info: dict[str, Any] | None) -> bool:
     return recorded is not None and now is not None and recorded != now  # the pid was reused
 
 
-def lock_held(sessions_root: Path, run_mode: str, participant_id: str) -> bool | None:
-    """Whether a live process holds the participant's lock, read without touching it (the monitor asks):
-    True when its process runs on this machine, False when there is no lock or only a stale one (its
-    process is gone), None when that can't be told (a lock from another machine, or one being written)."""
+@dataclass(frozen=True)
+class LockView:
+    """A participant's lock as a watcher reads it, without touching it (``trustgame monitor``)."""
+
+    exists: bool
+    host: str | None = None
+    """The machine whose process took it (None: unreadable, e.g. being written)."""
+    same_host: bool = False
+    alive: bool | None = None
+    """On this machine: whether its process runs (the pid check); elsewhere, or unreadable, None."""
+    heartbeat: float | None = None
+    """The lock's modification time (seconds since the epoch): its game's last heartbeat."""
+    heartbeat_s: float | None = None
+    """How often its game refreshes it; None for a lock that records no heartbeat (an older version's)."""
+
+
+def read_lock(sessions_root: Path, run_mode: str, participant_id: str) -> LockView:
+    """What the participant's lock says about the game holding it, read without touching it."""
     path = lock_path(sessions_root, run_mode, participant_id)
-    if not path.exists():
-        return False
+    try:
+        mtime = path.stat().st_mtime
+    except FileNotFoundError:
+        return LockView(False)
     info = _read_lock(path)
-    if _is_stale(path, info):
-        return False
-    if info is None or info.get("host") != socket.gethostname():
-        return None
-    return True
+    if info is None:
+        return LockView(True, heartbeat=mtime, alive=False if _is_stale(path, info) else None)
+    host = str(info.get("host")) if info.get("host") is not None else None
+    same = host == socket.gethostname()
+    try:
+        every = float(info["heartbeat_s"]) if info.get("heartbeat_s") is not None else None
+    except (TypeError, ValueError):
+        every = None
+    return LockView(True, host, same, (not _is_stale(path, info)) if same else None, mtime, every)
+
+
+def heartbeat(lock: ParticipantLock) -> None:
+    """The game holding ``lock`` is alive: move the lock file's modification time on (one ``utime``, no
+    fsync: a lost heartbeat costs nothing). Never raises: a lock gone or on a failing disk is left alone."""
+    with suppress(OSError):
+        os.utime(lock.path)
 
 
 def _create_exclusive(path: Path, owner: dict[str, Any]) -> bool:
@@ -261,7 +295,7 @@ def acquire(sessions_root: Path, run_mode: str, participant_id: str) -> Particip
     path = lock_path(sessions_root, run_mode, participant_id)
     owner = {"pid": os.getpid(), "process_start": process_start(os.getpid()), "host": socket.gethostname(),
              "time_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-             "participant_id": participant_id, "run_mode": run_mode}
+             "participant_id": participant_id, "run_mode": run_mode, "heartbeat_s": HEARTBEAT_S}
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if _create_exclusive(path, owner):

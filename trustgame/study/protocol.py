@@ -286,6 +286,12 @@ class Protocol:
         finally:
             self.close()
 
+    def heartbeat(self) -> None:
+        """The driver is alive and showing the session: refresh the participant's lock (a watcher on
+        another machine tells a running game by it; ``participants.heartbeat``). Cheap, never raises."""
+        if self._lock is not None:
+            participants.heartbeat(self._lock)
+
     def close(self) -> None:
         """Release the participant's lock and close the files (idempotent; never raises: a lock file
         that can't be removed, e.g. on a read-only disk, is taken over as stale by the next start)."""

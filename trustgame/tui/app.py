@@ -30,7 +30,7 @@ from textual.message import Message
 from textual.screen import ModalScreen, Screen
 
 from trustgame.engine.config import rating_to_unit
-from trustgame.study import steps
+from trustgame.study import participants, steps
 from trustgame.study.code_attempts import CodeBrake, LocalBrake
 from trustgame.study.jumps import MISSION, MISSION_END, NEXT_SITE
 from trustgame.study.participants import SessionLocked
@@ -120,10 +120,17 @@ class TrustGameApp(App[None]):
     # -- start-up ----------------------------------------------------------------------------------
     def on_mount(self) -> None:
         self._install_signal_handlers()
+        self.set_interval(participants.HEARTBEAT_S, self.heartbeat)
         self.show_look()
         self.title = self.mode.text("window.title")
         self.show_first_screen()
         self.check_terminal_size()
+
+    def heartbeat(self) -> None:
+        """Every ``participants.HEARTBEAT_S`` seconds while the game runs: its session's lock is refreshed,
+        so a monitor on another machine sharing the sessions folder sees that it runs."""
+        if self.protocol is not None and not self.recording_failure:
+            self.protocol.heartbeat()
 
     def show_look(self) -> None:
         """Draw the game in the theme of the session's study (``[ui] theme``)."""

@@ -262,6 +262,11 @@ def test_a_session_killed_with_the_dialog_open_resumes_verifies_and_counts_no_se
     assert not [e for e in events(resumed, "interruption") if e["cause"] == "withdraw_dialog"]
     verdict = verify_session(resumed.session_dir)
     assert verdict.ok and verdict.status == "completed" and not verdict.problems, verdict.problems
+    from trustgame.analysis.sessions import load_sessions
+
+    data = load_sessions(tmp_path, ("sim",))  # analysed as any other session, its rows as recorded
+    assert not data.exclusions and len(data.trials) == 9
+    assert float(data.trials.sort_values(["mission", "site"]).iloc[0]["decision_interrupted_s"]) == 0.0
 
 
 def _append_event(folder: Path, **event) -> None:

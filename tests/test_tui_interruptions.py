@@ -75,6 +75,9 @@ async def test_the_44_86_s_case_resize_keys_and_dialog_are_recorded_and_the_cloc
         now.t += 3
         await pilot.press("ctrl+c")
         assert isinstance(app.screen, WithdrawDialog) and proto.open_interruptions == ("withdraw_dialog",)
+        # on disk while the dialog is open (a live monitor shows it), the window's too small one before it
+        assert [(e["cause"], e["step"]) for e in events(proto, "interruption_began")] == [
+            ("too_small", ["site", 1, 1]), ("withdraw_dialog", ["site", 1, 1])]
         now.t += 10
         site.show_clock()
         assert str(clock.content) == "Time 00:10"

@@ -329,9 +329,9 @@ def test_an_interruption_under_way_shows_live_until_it_ends_or_its_process_dies(
     """Schema 6 logs an interruption when it begins: the withdraw dialog open now is a warning with since
     when and where, and the row says so, until it ends (then the notice of one that is over) — or until
     the process that had it open is gone (a kill: not running; a resume: a new process, nothing open)."""
-    from trustgame.study import protocol
+    from trustgame.study import interruptions
 
-    monkeypatch.setattr(protocol, "utc_now", clock.now)  # the interruption's own start_utc
+    monkeypatch.setattr(interruptions, "utc_now", clock.now)  # the interruption's own start_utc
     clock.at(0)
     proto, drv = start(tmp_path, "P12", order=0)
     play(proto, drv, at(steps.Site, 1, 2))

@@ -228,14 +228,11 @@ class Protocol:
 
     # -- interruptions ----------------------------------------------------------------------------
     def interruption_began(self, cause: str, *, age_s: float = 0.0) -> None:
-        """Something took the current step away from the participant (``schema.INTERRUPTION_CAUSES``):
-        the mission clock stops until :meth:`interruption_ended`, and the seconds count in the answer's
-        ``interrupted_s`` (``interruptions.py``). It is logged at once (an ``interruption_began`` event,
-        fsynced), so a monitor sees it open. A cause already open goes on (ignored); after the End there
-        is nothing to interrupt. ``age_s`` as in :meth:`answer`; ``StorageError`` if it could not be logged."""
+        """Something took the current step away (``schema.INTERRUPTION_CAUSES``), logged at once so a monitor sees it
+        open; the mission clock stops until :meth:`interruption_ended`, the seconds count in ``interrupted_s``
+        (``interruptions.py``). A cause open already goes on; after the End nothing is. ``StorageError``: not logged."""
         interruptions.check_cause(cause)
-        fields = None if self.finished or self._guard.broken else self._window.begin(
-            cause, age_s, self._course.shown_key())
+        fields = None if self.finished or self._guard.broken else self._window.begin(cause, age_s, self._course.shown_key())
         if fields is not None:
             with self._guard:
                 self.recorder.append_event(schema.INTERRUPTION_BEGAN, **fields)
@@ -287,8 +284,7 @@ class Protocol:
             self.close()
 
     def heartbeat(self) -> None:
-        """The driver is alive and showing the session: refresh the participant's lock (a watcher on
-        another machine tells a running game by it; ``participants.heartbeat``). Cheap, never raises."""
+        """The driver is alive: refresh the lock a monitor elsewhere reads (``participants.heartbeat``)."""
         if self._lock is not None:
             participants.heartbeat(self._lock)
 

@@ -142,6 +142,24 @@ def reader_tail_ms_300(quick: bool) -> float:
     return _reader_ms("tail", quick)
 
 
+@register("session_start_ms_500")
+def session_start_ms_500(quick: bool) -> float:
+    """``Protocol.start`` of a new real participant in a study folder already holding 500 real sessions
+    (what each served tab's start costs, under the order-assignment lock, on a study of hundreds)."""
+    import itertools
+    import tempfile
+    from pathlib import Path
+
+    from trustgame.study.config import load_study
+    from trustgame.study.protocol import Protocol
+
+    study = load_study()
+    ids = (f"N{i:04d}" for i in itertools.count())
+    with tempfile.TemporaryDirectory(prefix="trustgame-bench-") as tmp:
+        session_folders(Path(tmp), 500)
+        return _median_ms(lambda: Protocol.start(study, tmp, next(ids), "real").close(), 3 if quick else 10)
+
+
 def _answer_times_ms() -> list[float]:
     """Wall time of each ``Protocol.answer`` over one session of the default study, recorded
     into a temporary folder: what the game does on its event loop after a key press (validate, log and

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import re
+import shutil
 from dataclasses import replace
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
@@ -238,3 +239,62 @@ def test_an_unreadable_folder_whose_participant_is_unknown_blocks_every_start(tm
     with pytest.raises(ValueError, match="copied-by-hand"):
         session_to_resume(tmp_path, "real", "P01")
     assert session_to_resume(tmp_path, "pilot", "P01") is None  # run modes never mix
+
+
+@pytest.fixture
+def session_json_reads(monkeypatch):
+    """Every session.json read (through the reader's one file-reading function), by folder name."""
+    from collections import Counter
+
+    from trustgame.study import reader
+
+    reads: Counter[str] = Counter()
+    real = reader.read_session_file
+
+    def counted(path, start=0):
+        if Path(path).name == "session.json":
+            reads[Path(path).parent.name] += 1
+        return real(path, start)
+
+    monkeypatch.setattr(reader, "read_session_file", counted)
+    return reads
+
+
+def test_a_start_reads_each_session_folder_once(tmp_path, session_json_reads):
+    """With 500 sessions a start read session.json 2000 times (four scans: rule 0, resume, a real ID
+    once, the order) and took 1.6 s under the assignment lock. Now every folder is read once; a resume
+    reads only the participant's own (once to find it, once as its recorder reopens it)."""
+    from trustgame.bench import session_folders
+    from trustgame.study.protocol import Protocol
+
+    study = load_study()
+    session_folders(tmp_path, 12)
+    _session(tmp_path, study, 3, "completed", pid="Q1")
+    hand = tmp_path / "real" / "copied-by-hand"  # read in case it is the participant's, counted once
+    shutil.copytree(next((tmp_path / "real").iterdir()), hand)
+    every = {p.name for p in (tmp_path / "real").iterdir() if not p.name.startswith(".")}
+    assert len(every) == 14
+
+    session_json_reads.clear()
+    Protocol.start(study, tmp_path, "N1", "real").close()
+    assert dict(session_json_reads) == dict.fromkeys(every, 1)
+
+    session_json_reads.clear()
+    resumed = Protocol.start(study, tmp_path, "N1", "real")
+    resumed.close()
+    assert dict(session_json_reads) == {resumed.recorder.path.name: 2, hand.name: 1}
+
+    session_json_reads.clear()
+    Protocol.start(study, tmp_path, "N2", "pilot").close()  # its order is counted over the real sessions
+    assert dict(session_json_reads) == dict.fromkeys(every | {resumed.recorder.path.name}, 1)
+
+
+def test_a_real_id_whose_session_expired_is_refused_naming_it_aborted(tmp_path):
+    study = load_study()
+    old = SessionRecorder.create(tmp_path, "real", "P01", study.session_info(0))
+    _set_written(old.path, datetime.now(UTC) - timedelta(hours=13))
+    from trustgame.study.protocol import Protocol
+
+    with pytest.raises(ValueError, match=rf"already has a real session \(aborted: {re.escape(str(old.path))}"):
+        Protocol.start(study, tmp_path, "P01", "real")
+    assert json.loads((old.path / "session.json").read_text(encoding="utf-8"))["status"] == "aborted"

@@ -11,7 +11,8 @@ participant's own lock, ``participants.acquire``):
    was last written longer ago than its own study's ``[resume] max_age_hours``: then it is closed as
    ``aborted`` (an ``abort`` event, its data kept) and a new session starts.
 2. **A real ID takes part once.** A real participant ID that already has a session (of any status) is
-   refused; pilot and simulated IDs may be reused.
+   refused; pilot and simulated IDs may be reused. A participant's sessions are those in the folders
+   that may be theirs (``reader.participant_scan``: named after them, or not named like a session folder).
 3. **Counterbalancing.** The new session gets the least-used order, counting the *completed real*
    sessions of the same study name and version and, as provisional slots, its real sessions still in
    progress (last written within the study's resume limit: they may yet complete). Pilot, simulated,
@@ -22,6 +23,9 @@ participant's own lock, ``participants.acquire``):
    aborted, expired) is simply refilled by a later participant.
 4. **One at a time.** Choosing the order and creating the folder happen under one cross-process lock
    (:func:`assignment_lock`), so concurrent starts see each other's new sessions.
+
+An :class:`Arrival` applies them reading each session folder once: however many sessions the study has,
+a start costs one read of each (a resume, only the participant's own).
 """
 
 from __future__ import annotations
@@ -40,7 +44,14 @@ from trustgame.study.participants import (
     validate_participant_id,
     validate_run_mode,
 )
-from trustgame.study.reader import SessionInfo, iter_sessions, scan_sessions
+from trustgame.study.reader import (
+    SessionInfo,
+    SessionScanner,
+    iter_sessions,
+    maybe_participants,
+    participant_scan,
+    participant_sessions,
+)
 from trustgame.study.recorder import SessionRecorder
 from trustgame.study.schema import SESSION_FILE
 from trustgame.study.storage import StorageError, describe_os_error
@@ -67,21 +78,6 @@ def assignment_lock(sessions_root: Path, run_mode: str) -> Iterator[None]:
         yield
 
 
-# -- 0. every folder readable ----------------------------------------------------------------------------
-
-def check_readable(sessions_root: Path, run_mode: str, participant_id: str) -> None:
-    """Raise ``ValueError`` naming the folder if a session folder of this run mode that can't be read
-    may belong to ``participant_id`` (rule 0)."""
-    for bad in scan_sessions(sessions_root, (run_mode,)).unreadable:
-        if bad.participant_id not in (participant_id, None):
-            continue
-        whose = ("it may hold this participant's data" if bad.participant_id is not None
-                 else "its folder name does not say whose session it is")
-        raise ValueError(f"participant {participant_id!r} ({run_mode}) can't start: the session folder "
-                         f"{bad.path} can't be read and {whose} ({bad.message}). Repair its "
-                         f"{SESSION_FILE} or move the folder out of {bad.path.parent}; nothing was changed")
-
-
 # -- 1. resume ------------------------------------------------------------------------------------------
 
 def expired(session: SessionInfo, now: datetime | None = None) -> bool:
@@ -93,43 +89,16 @@ def expired(session: SessionInfo, now: datetime | None = None) -> bool:
     return ((now or utc_now()) - written).total_seconds() > session.resume_limit_hours * 3600.0
 
 
+def _newest_in_progress(sessions: Iterable[SessionInfo]) -> SessionInfo | None:
+    found = [s for s in sessions if s.status == "in_progress"]
+    return found[-1] if found else None
+
+
 def find_in_progress(sessions_root: Path, run_mode: str, participant_id: str) -> SessionInfo | None:
     """The newest in-progress session of this participant and run mode, or None."""
     validate_run_mode(run_mode)
     validate_participant_id(participant_id)
-    found = [s for s in iter_sessions(sessions_root, (run_mode,))
-             if s.participant_id == participant_id and s.status == "in_progress"]
-    return found[-1] if found else None
-
-
-def session_to_resume(sessions_root: Path, run_mode: str, participant_id: str) -> Path | None:
-    """The folder of the participant's session to resume (rule 1), or None when a new one must start.
-
-    An in-progress session past its resume limit is closed here: an ``abort`` event and status
-    ``aborted``, every recorded row kept. ``ValueError`` if a folder can't be read (rule 0).
-    """
-    check_readable(sessions_root, run_mode, participant_id)
-    existing = find_in_progress(sessions_root, run_mode, participant_id)
-    if existing is None:
-        return None
-    if not expired(existing):
-        return existing.path
-    with SessionRecorder.open(existing.path) as old:
-        old.append_event("abort", reason=f"not resumed within {existing.resume_limit_hours} h")
-        old.update_session(status="aborted", aborted_utc=format_utc())
-    return None
-
-
-# -- 2. a real ID once ----------------------------------------------------------------------------------
-
-def check_new_participant(sessions_root: Path, run_mode: str, participant_id: str) -> None:
-    """Raise ``ValueError`` if a real participant ID already has a session (rule 2)."""
-    if run_mode != "real":
-        return
-    done = [s for s in iter_sessions(sessions_root, ("real",)) if s.participant_id == participant_id]
-    if done:
-        raise ValueError(f"participant {participant_id!r} already has a real session ({done[-1].status}: "
-                         f"{done[-1].path}); nothing was changed — use a new participant ID")
+    return _newest_in_progress(participant_sessions(sessions_root, run_mode, participant_id))
 
 
 # -- 3. counterbalancing --------------------------------------------------------------------------------
@@ -185,26 +154,112 @@ def order_usage(sessions: Iterable[SessionInfo], study_name: str, study_version:
                                    max_age_hours=max_age_hours, now=now))
 
 
-def next_order_index(sessions_root: Path, study: StudyConfig) -> int:
-    """The order index the next real participant of ``study`` gets (rule 3)."""
-    return order_usage(iter_sessions(sessions_root, ("real",)), study.name, study.version, len(study.orders),
+def _order_index(real_sessions: Iterable[SessionInfo], study: StudyConfig) -> int:
+    return order_usage(real_sessions, study.name, study.version, len(study.orders),
                        study.resume.max_age_hours).next_index
 
 
-# -- 4. the new session ---------------------------------------------------------------------------------
+def next_order_index(sessions_root: Path, study: StudyConfig) -> int:
+    """The order index the next real participant of ``study`` gets (rule 3)."""
+    return _order_index(iter_sessions(sessions_root, ("real",)), study)
+
+
+# -- one start: the rules in turn, each folder read once ------------------------------------------------
+
+class Arrival:
+    """One participant's start, reading each session folder at most once (with hundreds of sessions in
+    the study, four scans of every folder made each served tab's start take seconds, most of it under the
+    assignment lock, which concurrent starts queue behind).
+
+    Rules 0–2 need only the folders that may be the participant's (``reader.participant_scan``), read
+    when the arrival is made, under the participant's lock: no other start can change those. Rule 3 adds,
+    under the assignment lock, every other real folder — where concurrent starts create theirs.
+    """
+
+    def __init__(self, sessions_root: Path | str, run_mode: str, participant_id: str) -> None:
+        validate_run_mode(run_mode)
+        validate_participant_id(participant_id)
+        self.root, self.run_mode, self.participant_id = Path(sessions_root), run_mode, participant_id
+        self._scan = participant_scan(self.root, run_mode, participant_id)
+        self._read = list(self._scan.sessions)
+        """Every readable session read so far, oldest first (one closed here: as it is now)."""
+
+    @property
+    def sessions(self) -> list[SessionInfo]:
+        """The participant's readable sessions of this run mode, oldest first."""
+        return [s for s in self._read if s.participant_id == self.participant_id]
+
+    def check_readable(self) -> None:
+        """Raise ``ValueError`` naming the folder if a session folder of this run mode that can't be
+        read may belong to the participant (rule 0)."""
+        for bad in self._scan.unreadable:
+            if bad.participant_id not in (self.participant_id, None):
+                continue
+            whose = ("it may hold this participant's data" if bad.participant_id is not None
+                     else "its folder name does not say whose session it is")
+            raise ValueError(f"participant {self.participant_id!r} ({self.run_mode}) can't start: the session "
+                             f"folder {bad.path} can't be read and {whose} ({bad.message}). Repair its "
+                             f"{SESSION_FILE} or move the folder out of {bad.path.parent}; nothing was changed")
+
+    def to_resume(self) -> Path | None:
+        """The folder of the participant's session to resume (rule 1), or None when a new one must start.
+
+        An in-progress session past its resume limit is closed here: an ``abort`` event and status
+        ``aborted``, every recorded row kept. ``ValueError`` if a folder can't be read (rule 0).
+        """
+        self.check_readable()
+        existing = _newest_in_progress(self.sessions)
+        if existing is None:
+            return None
+        if not expired(existing):
+            return existing.path
+        with SessionRecorder.open(existing.path) as old:
+            old.append_event("abort", reason=f"not resumed within {existing.resume_limit_hours} h")
+            old.update_session(status="aborted", aborted_utc=format_utc())
+        closed = SessionInfo.from_dict(existing.path, old.info)  # as written, without reading it again
+        self._read = [closed if s is existing else s for s in self._read]
+        return None
+
+    def check_new_participant(self) -> None:
+        """Raise ``ValueError`` if a real participant ID already has a session (rule 2)."""
+        done = self.sessions if self.run_mode == "real" else []
+        if done:
+            raise ValueError(f"participant {self.participant_id!r} already has a real session "
+                             f"({done[-1].status}: {done[-1].path}); nothing was changed — use a new "
+                             f"participant ID")
+
+    def real_sessions(self) -> list[SessionInfo]:
+        """Every readable real session, for rule 3's counts: the folders not read yet are read now (so
+        call it under the assignment lock)."""
+        if self.run_mode != "real":
+            return iter_sessions(self.root, ("real",))
+        others = SessionScanner(self.root, ("real",),
+                                only=lambda name: not maybe_participants(name, self.participant_id)).scan()
+        return [*self._read, *others.sessions]
+
+    def new_session(self, study: StudyConfig, order: int | None = None,
+                    extra_info: Mapping[str, Any] | None = None) -> SessionRecorder:
+        """Create the participant's new session folder with its order (rules 2–4).
+
+        ``order`` overrides counterbalancing (``--order K``); ``extra_info`` is added to session.json (the
+        missions' layouts). Raises ``ValueError`` (a used real ID, an order out of range) before anything
+        is written, or ``StorageError``.
+        """
+        self.check_new_participant()
+        if order is not None:
+            study.order(order)  # ValueError naming the allowed range
+        with assignment_lock(self.root, self.run_mode):  # concurrent starts see each other's new sessions
+            index = _order_index(self.real_sessions(), study) if order is None else order
+            return SessionRecorder.create(self.root, self.run_mode, self.participant_id,
+                                          {**study.session_info(index), **(extra_info or {})})
+
+
+def session_to_resume(sessions_root: Path, run_mode: str, participant_id: str) -> Path | None:
+    """Rules 0 and 1 for a participant arriving now (:meth:`Arrival.to_resume`)."""
+    return Arrival(sessions_root, run_mode, participant_id).to_resume()
+
 
 def new_session(sessions_root: Path, run_mode: str, participant_id: str, study: StudyConfig,
                 order: int | None = None, extra_info: Mapping[str, Any] | None = None) -> SessionRecorder:
-    """Create the participant's new session folder with its order (rules 2–4).
-
-    ``order`` overrides counterbalancing (``--order K``); ``extra_info`` is added to session.json (the
-    missions' layouts). Raises ``ValueError`` (a used real ID, an order out of range) before anything
-    is written, or ``StorageError``.
-    """
-    check_new_participant(sessions_root, run_mode, participant_id)
-    if order is not None:
-        study.order(order)  # ValueError naming the allowed range
-    with assignment_lock(sessions_root, run_mode):  # concurrent starts see each other's new sessions
-        index = next_order_index(sessions_root, study) if order is None else order
-        return SessionRecorder.create(sessions_root, run_mode, participant_id,
-                                      {**study.session_info(index), **(extra_info or {})})
+    """Rules 2–4 for a participant arriving now (:meth:`Arrival.new_session`)."""
+    return Arrival(sessions_root, run_mode, participant_id).new_session(study, order, extra_info)

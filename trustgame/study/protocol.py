@@ -84,14 +84,15 @@ class Protocol:
         root = Path(sessions_root)
         lock = participants.acquire(root, run_mode, participant_id)
         try:
-            existing = assignment.session_to_resume(root, run_mode, participant_id)
+            arrival = assignment.Arrival(root, run_mode, participant_id)  # their folders, read once
+            existing = arrival.to_resume()
             if existing is not None:
                 return cls._resume(existing, lock, clock)
             extra = {"missions": [generate_mission(study.model, study.seed, j).to_dict()
                                   for j in range(1, study.missions + 1)], "environment": environment.detect(),
                      **({"simulated_participant": dict(simulated)} if simulated is not None else {}),
                      **({"recruitment": dict(recruitment)} if recruitment is not None else {})}
-            recorder = assignment.new_session(root, run_mode, participant_id, study, order, extra)
+            recorder = arrival.new_session(study, order, extra)
             proto = cls(study, recorder, lock, clock=clock)
             proto.recorder.append_event("start", order_index=proto.order_index,
                                         strategy_order=list(proto.strategy_order))

@@ -31,7 +31,7 @@ import io
 import json
 import os
 import stat
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from datetime import datetime
 from pathlib import Path
@@ -353,9 +353,12 @@ class SessionScanner:
     (nothing recorded in it). With events logged, the file was lost later: the folder is unreadable.
     """
 
-    def __init__(self, sessions_root: Path | str, run_modes: Iterable[str] = RUN_MODES) -> None:
+    def __init__(self, sessions_root: Path | str, run_modes: Iterable[str] = RUN_MODES,
+                 only: Callable[[str], bool] | None = None) -> None:
         self.root = Path(sessions_root)
         self.run_modes = tuple(run_modes)
+        self.only = only
+        """A test of folder names: only the folders it passes are read (None: every folder)."""
         self._cache: dict[str, tuple[tuple[int, int, int], SessionInfo | Unreadable]] = {}
 
     def scan(self) -> SessionScan:
@@ -368,7 +371,7 @@ class SessionScanner:
             except (FileNotFoundError, NotADirectoryError):
                 continue
             for entry in entries:
-                if entry.name.startswith(".") or not entry.is_dir():
+                if entry.name.startswith(".") or (self.only and not self.only(entry.name)) or not entry.is_dir():
                     continue
                 item = self._read(Path(entry.path))
                 if item is None:
@@ -427,29 +430,27 @@ def iter_sessions(sessions_root: Path | str, run_modes: Iterable[str] = RUN_MODE
     return list(scan_sessions(sessions_root, run_modes).sessions)
 
 
-def participant_sessions(sessions_root: Path | str, run_mode: str, participant_id: str) -> list[SessionInfo]:
-    """``participant_id``'s readable sessions under ``sessions_root/<run_mode>/``, oldest first.
+def maybe_participants(name: str, participant_id: str) -> bool:
+    """Whether the session folder ``name`` may hold ``participant_id``'s session: it is named after them,
+    or not named like a session folder at all (copied by hand: read in case). A session folder named after
+    someone else is not theirs (``trustgame verify`` reports a session.json that says otherwise as
+    tampered with)."""
+    return folder_participant(name) in (participant_id, None)
 
-    Only the folders named after the participant are read (and any folder not named like a session
-    folder, in case), so the look-up costs one directory listing however many sessions there are, and,
-    reading the files each time, it is never out of date. A session folder named after someone else is
-    not theirs (``trustgame verify`` reports a session.json that says otherwise as tampered with)."""
-    try:
-        entries = list(os.scandir(Path(sessions_root) / run_mode))
-    except (FileNotFoundError, NotADirectoryError):
-        return []
-    found = []
-    for entry in entries:
-        named = folder_participant(entry.name)
-        if entry.name.startswith(".") or (named is not None and named != participant_id) or not entry.is_dir():
-            continue
-        try:
-            info = read_session(entry.path)
-        except SessionReadError:
-            continue
-        if info.participant_id == participant_id:
-            found.append(info)
-    return sorted(found, key=lambda s: s.sort_key)
+
+def participant_scan(sessions_root: Path | str, run_mode: str, participant_id: str) -> SessionScan:
+    """:func:`scan_sessions` of only the folders under ``sessions_root/<run_mode>/`` that may be
+    ``participant_id``'s (:func:`maybe_participants`): one directory listing and their files, however
+    many sessions there are, read afresh each time. A readable one whose session.json names someone else
+    (a folder copied by hand) is kept: it is still a session, say, for counterbalancing."""
+    return SessionScanner(sessions_root, (run_mode,), only=lambda name: maybe_participants(name, participant_id)).scan()
+
+
+def participant_sessions(sessions_root: Path | str, run_mode: str, participant_id: str) -> list[SessionInfo]:
+    """``participant_id``'s readable sessions under ``sessions_root/<run_mode>/``, oldest first: those of
+    :func:`participant_scan` whose session.json names them."""
+    return [s for s in participant_scan(sessions_root, run_mode, participant_id).sessions
+            if s.participant_id == participant_id]
 
 
 # -- events.jsonl ---------------------------------------------------------------------------------------

@@ -128,9 +128,8 @@ class Protocol:
 
     @classmethod
     def _resume(cls, session_dir: Path, lock: participants.ParticipantLock, clock: Callable[[], float]) -> Protocol:
-        """Rebuild from the log, check and repair the files (``resume.repair``: ``SessionDisagrees``, with
-        nothing written, where they disagree with it), then continue — or complete the session when the
-        log holds every answer."""
+        """Rebuild from the log, check and repair the files (``resume.repair``: ``SessionDisagrees``, nothing
+        written, where they disagree with it), then continue — or complete it if the log holds every answer."""
         proto = cls.rebuild(session_dir, lock=lock, clock=clock)
         recorder, study, stepper, log = proto.recorder, proto.study, proto._stepper, proto._stepper.log
         assert log is not None  # rebuild read it
@@ -182,9 +181,8 @@ class Protocol:
         """Record the answer to the current step and advance. ``ValueError`` if it is not valid for it;
         ``StorageError`` if it could not be recorded (``recording_failures.py``).
 
-        ``age_s``: how long before this call the participant gave the answer (a driver that stamps its
-        input events passes now − the event's time), so the response time ends at the input itself,
-        not when its handler ran; it never reaches back before the step was shown."""
+        ``age_s``: how long before this call the participant answered (a driver that stamps input events passes
+        now − the event's time): the response time ends at the input, never before the step was shown."""
         if self.finished:
             raise ValueError("the session is over: no step to answer")
         at = self._window.answered(age_s)

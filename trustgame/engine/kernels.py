@@ -53,8 +53,9 @@ _KERNELS: dict[str, dict[str, Any]] = {
     "_sweep_all3": {},
     "_sweep": {},
     "_counts_move_together": {},
-    "_newton_step": {},
+    "_newton_steps": {},
     "_candidate": {},
+    "_start_search": {},
     "_finish": {},
     "fit_rows": {},
     "plan_tail": {},
@@ -403,50 +404,84 @@ def _counts_move_together(ns: FloatRows, nf: FloatRows, k_used: int) -> bool:
     return False
 
 
-def _newton_step(th: FloatVec, g: FloatVec, h: np.ndarray, lo: FloatVec, hi: FloatVec, step: FloatVec,
-                 m: np.ndarray) -> float:
-    """Projected Newton step on the free components (a component on a bound with the gradient pushing it
-    out is held: its row and column of H become the identity's, its step 0); returns the Newton decrement
-    g·H⁻¹·g over the free components. ``m`` is 4×5 scratch: the Cholesky factor, and in its last column the
-    reciprocals of the factor's diagonal (four divisions instead of fourteen: a refit takes several steps,
-    and their divisions and square roots form one long chain)."""
-    big = 0.0
-    for i in range(4):
-        step[i] = 0.0 if (th[i] <= lo[i] and g[i] > 0.0) or (th[i] >= hi[i] and g[i] < 0.0) else 1.0  # free?
-        if step[i] == 1.0:
-            big = max(big, abs(h[i, i]))
-    ridge = 1e-10 * big + 1e-12  # H is positive semi-definite (−ℓ is convex): a tiny ridge makes it definite
-    for i in range(4):
-        for j in range(4):
-            m[i, j] = h[i, j] if step[i] == 1.0 and step[j] == 1.0 else (1.0 if i == j else 0.0)
-        if step[i] == 1.0:
-            m[i, i] += ridge
-    for p in range(4):  # Cholesky, lower triangle in place
-        d = m[p, p]
-        for q in range(p):
-            d -= m[p, q] * m[p, q]
-        d = math.sqrt(d) if d > ridge else math.sqrt(ridge)
-        m[p, p] = d
-        m[p, 4] = 1.0 / d
-        for r in range(p + 1, 4):
-            e = m[r, p]
-            for q in range(p):
-                e -= m[r, q] * m[p, q]
-            m[r, p] = e * m[p, 4]
-    for p in range(4):  # forward: L·y = −g (free components; held ones give y = 0)
-        e = -g[p] if step[p] == 1.0 else 0.0
-        for q in range(p):
-            e -= m[p, q] * step[q]
-        step[p] = e * m[p, 4]  # from here on step[:p + 1] holds y
-    dec = 0.0
-    for p in range(3, -1, -1):  # backward: Lᵀ·x = y
-        e = step[p]
-        for q in range(p + 1, 4):
-            e -= m[q, p] * step[q]
-        step[p] = e * m[p, 4]
-    for p in range(4):
-        dec -= g[p] * step[p]  # held components have a zero step
-    return dec
+_N_TH, _N_G, _N_H = 0, 4, 8
+"""Slots (each ``_LANES`` wide) of a block of Newton steps: θ, g, and H's lower triangle (10)."""
+_N_SLOTS = 18
+
+
+def _newton_steps(rows: IntVec, n: int, theta: FloatRows, g: FloatRows, h: np.ndarray, lo: FloatVec, hi: FloatVec,
+                  step: FloatRows, dec: FloatVec, nw: FloatVec) -> None:
+    """Projected Newton steps of the rows ``rows[:n]`` into ``step[r]``, with their Newton decrements
+    g·H⁻¹·g over the free components into ``dec[r]``. A component on a bound with the gradient pushing it
+    out is held: its row and column of H become the identity's, its step 0. ``nw`` is scratch
+    (``_N_SLOTS`` blocks of ``_LANES``).
+
+    A refit takes several steps, each a chain of square roots and divisions (a 4×4 Cholesky factor L and
+    two triangular solves, written out): done for a block of rows at once, rows in the inner loop and no
+    branch, the chains overlap and vectorise. The pivots' reciprocals are kept: four divisions, not fourteen.
+    """
+    lanes = _LANES
+    for b0 in range(0, n, lanes):
+        m = min(lanes, n - b0)
+        for j in range(m):
+            r = rows[b0 + j]
+            th, gr, hr = theta[r], g[r], h[r]
+            for i in range(4):
+                nw[(_N_TH + i) * lanes + j] = th[i]
+                nw[(_N_G + i) * lanes + j] = gr[i]
+            i = _N_H
+            for p in range(4):
+                for q in range(p + 1):  # the lower triangle, row by row
+                    nw[i * lanes + j] = hr[p, q]
+                    i += 1
+        for j in range(m):  # the vectorised loop
+            t0, t1, t2, t3 = nw[j], nw[lanes + j], nw[2 * lanes + j], nw[3 * lanes + j]
+            g0, g1, g2, g3 = nw[4 * lanes + j], nw[5 * lanes + j], nw[6 * lanes + j], nw[7 * lanes + j]
+            h00, h10, h11, h20 = nw[8 * lanes + j], nw[9 * lanes + j], nw[10 * lanes + j], nw[11 * lanes + j]
+            h21, h22, h30, h31 = nw[12 * lanes + j], nw[13 * lanes + j], nw[14 * lanes + j], nw[15 * lanes + j]
+            h32, h33 = nw[16 * lanes + j], nw[17 * lanes + j]
+            f0 = not (((t0 <= lo[0]) & (g0 > 0.0)) | ((t0 >= hi[0]) & (g0 < 0.0)))  # free?
+            f1 = not (((t1 <= lo[1]) & (g1 > 0.0)) | ((t1 >= hi[1]) & (g1 < 0.0)))
+            f2 = not (((t2 <= lo[2]) & (g2 > 0.0)) | ((t2 >= hi[2]) & (g2 < 0.0)))
+            f3 = not (((t3 <= lo[3]) & (g3 > 0.0)) | ((t3 >= hi[3]) & (g3 < 0.0)))
+            big = 0.0
+            big = max(big, abs(h00)) if f0 else big
+            big = max(big, abs(h11)) if f1 else big
+            big = max(big, abs(h22)) if f2 else big
+            big = max(big, abs(h33)) if f3 else big
+            ridge = 1e-10 * big + 1e-12  # H is positive semi-definite (−ℓ is convex): a tiny ridge makes it definite
+            # L = chol(H + ridge on the free components; the identity's rows and columns for the held ones)
+            d = h00 + ridge if f0 else 1.0
+            i0 = 1.0 / math.sqrt(d if d > ridge else ridge)
+            l10 = (h10 if f1 & f0 else 0.0) * i0
+            l20 = (h20 if f2 & f0 else 0.0) * i0
+            l30 = (h30 if f3 & f0 else 0.0) * i0
+            d = (h11 + ridge if f1 else 1.0) - l10 * l10
+            i1 = 1.0 / math.sqrt(d if d > ridge else ridge)
+            l21 = ((h21 if f2 & f1 else 0.0) - l20 * l10) * i1
+            l31 = ((h31 if f3 & f1 else 0.0) - l30 * l10) * i1
+            d = (h22 + ridge if f2 else 1.0) - l20 * l20 - l21 * l21
+            i2 = 1.0 / math.sqrt(d if d > ridge else ridge)
+            l32 = ((h32 if f3 & f2 else 0.0) - l30 * l20 - l31 * l21) * i2
+            d = (h33 + ridge if f3 else 1.0) - l30 * l30 - l31 * l31 - l32 * l32
+            i3 = 1.0 / math.sqrt(d if d > ridge else ridge)
+            y0 = (-g0 if f0 else 0.0) * i0  # forward: L·y = −g (held components give y = 0)
+            y1 = ((-g1 if f1 else 0.0) - l10 * y0) * i1
+            y2 = ((-g2 if f2 else 0.0) - l20 * y0 - l21 * y1) * i2
+            y3 = ((-g3 if f3 else 0.0) - l30 * y0 - l31 * y1 - l32 * y2) * i3
+            x3 = y3 * i3  # backward: Lᵀ·x = y
+            x2 = (y2 - l32 * x3) * i2
+            x1 = (y1 - l21 * x2 - l31 * x3) * i1
+            x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3) * i0
+            nw[j], nw[lanes + j], nw[2 * lanes + j], nw[3 * lanes + j] = x0, x1, x2, x3  # the step, over θ
+        for j in range(m):
+            r = rows[b0 + j]
+            st, gr = step[r], g[r]
+            acc = 0.0
+            for p in range(4):
+                st[p] = nw[(_N_TH + p) * lanes + j]
+                acc -= gr[p] * st[p]  # held components have a zero step
+            dec[r] = acc
 
 
 _HEAD, _VALUE, _SEARCH, _STUCK, _DONE = 0, 1, 2, 3, 4
@@ -465,6 +500,15 @@ def _candidate(th: FloatVec, step: FloatVec, scale: float, prev_g: FloatVec, lo:
         cand[i] = min(max(th[i] + scale * step[i], lo[i]), hi[i])
         slope += prev_g[i] * (cand[i] - th[i])
     return slope
+
+
+def _start_search(r: int, g: FloatRows, prev_g: FloatRows, scale: FloatVec, tries: IntVec, th: FloatVec,
+                  step: FloatVec, lo: FloatVec, hi: FloatVec, cand: FloatVec) -> float:
+    """Row ``r``'s line search starts at the full step, with the gradient at θ kept for the Armijo test."""
+    for i in range(4):
+        prev_g[r][i] = g[r][i]
+    scale[r], tries[r] = 1.0, 0
+    return _candidate(th, step, 1.0, prev_g[r], lo, hi, cand)
 
 
 def _finish(th: FloatVec, step: FloatVec, g: FloatVec, h: np.ndarray, lo: FloatVec, hi: FloatVec, cand: FloatVec,
@@ -506,12 +550,12 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
     g, gk, step = np.zeros((rows, 4)), np.zeros((rows, 4)), np.zeros((rows, 4))
     cand, prev_g, at = np.zeros((rows, 4)), np.zeros((rows, 4)), np.zeros((rows, 4))  # at: where a row's sweep is
     h, hk = np.zeros((rows, 4, 4)), np.zeros((rows, 4, 4))
-    fv, f, slope, scale = np.zeros(rows), np.zeros(rows), np.zeros(rows), np.ones(rows)
+    fv, f, slope, scale, dec = np.zeros(rows), np.zeros(rows), np.zeros(rows), np.ones(rows), np.zeros(rows)
     it, tries, phase = np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.zeros(rows, np.int64)
     f_known = np.zeros(rows, np.bool_)
-    lanes, lanes_f = np.arange(rows), np.zeros(rows, np.int64)
-    chol = np.empty((4, 5))
+    lanes, lanes_f, heads = np.arange(rows), np.zeros(rows, np.int64), np.zeros(rows, np.int64)
     w, inp = np.zeros(_W_SLOTS * _LANES), np.zeros(4 * _LANES * max(k_used, 1))
+    nw = np.zeros(_N_SLOTS * _LANES)
     for r in range(rows):
         th = theta[r]
         for i in range(4):
@@ -519,12 +563,15 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
     if have_model:  # the model's step: the new rating's terms only
         _sweep(three, False, lanes, rows, theta, lt, l1t, ns, nf, k_used - 1, k_used, w, inp, fv, gk, hk)
         for r in range(rows):
-            th, gr, hr = theta[r], g[r], h[r]
+            gr, hr = g[r], h[r]
             for i in range(4):
                 gr[i] = model_g[r][i] + gk[r][i]
                 for j in range(4):
                     hr[i, j] = model_h[r][i][j] + hk[r][i, j]
-            if _newton_step(th, gr, hr, lo, hi, step[r], chol) <= full_dec:
+        _newton_steps(lanes, rows, theta, g, h, lo, hi, step, dec, nw)
+        for r in range(rows):
+            if dec[r] <= full_dec:
+                th = theta[r]
                 for i in range(4):
                     th[i] = min(max(th[i] + step[r][i], lo[i]), hi[i])
     n_d, n_f = rows, 0
@@ -534,19 +581,17 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
             sweeps[lanes[j]] += 1
         for j in range(n_f):
             sweeps[lanes_f[j]] += 1
-        n_d, n_f = 0, 0
-        for r in range(rows):
+        n_h = 0
+        for r in range(rows):  # what the sweeps brought
             ph = phase[r]
             if ph == _DONE:
                 continue
-            th, gr, hr, st, cr, atr = theta[r], g[r], h[r], step[r], cand[r], at[r]
+            th, st, cr = theta[r], step[r], cand[r]
             head = ph == _HEAD
             if ph == _VALUE:  # −ℓ at θ: the line search starts
                 f[r], f_known[r] = fv[r], True
-                for i in range(4):
-                    prev_g[r][i] = gr[i]
-                scale[r], tries[r], ph = 1.0, 0, _SEARCH
-                slope[r] = _candidate(th, st, 1.0, prev_g[r], lo, hi, cr)
+                slope[r] = _start_search(r, g, prev_g, scale, tries, th, st, lo, hi, cr)
+                ph = _SEARCH
             elif ph == _SEARCH:
                 if fv[r] <= f[r] + 1e-4 * slope[r] + 1e-13 * (1.0 + abs(f[r])):  # Armijo: accepted
                     for i in range(4):
@@ -563,35 +608,48 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
                         ph = _STUCK
             elif ph == _STUCK:
                 ph = _DONE
-            if head:
+            if head:  # the loop's head: a Newton step at θ, unless the iterations are used up
                 ph = _DONE
                 if it[r] < max_iter:
                     it[r] += 1
-                    dec = _newton_step(th, gr, hr, lo, hi, st, chol)
-                    if dec > dec_tol:
-                        clipped = True
-                        if dec <= full_dec:  # the quadratic region: the full step unchecked unless it is clipped
-                            clipped = False
-                            for i in range(4):
-                                cr[i] = min(max(th[i] + st[i], lo[i]), hi[i])
-                                clipped = clipped or cr[i] != th[i] + st[i]
-                        if not clipped:
-                            for i in range(4):
-                                th[i] = cr[i]
-                            f_known[r], ph = False, _HEAD
-                        elif not f_known[r]:  # this step will be checked: −ℓ at its start
-                            ph = _VALUE
-                        else:
-                            for i in range(4):
-                                prev_g[r][i] = gr[i]
-                            scale[r], tries[r], ph = 1.0, 0, _SEARCH
-                            slope[r] = _candidate(th, st, 1.0, prev_g[r], lo, hi, cr)
+                    heads[n_h] = r
+                    n_h += 1
+                    ph = _HEAD
             phase[r] = ph
             if ph == _DONE:
-                _finish(th, st, gr, hr, lo, hi, cr, model_g[r], model_h[r])
+                _finish(th, st, g[r], h[r], lo, hi, cr, model_g[r], model_h[r])
+        _newton_steps(heads, n_h, theta, g, h, lo, hi, step, dec, nw)
+        for jh in range(n_h):
+            r = heads[jh]
+            th, st, cr = theta[r], step[r], cand[r]
+            ph = _DONE
+            if dec[r] > dec_tol:
+                clipped = True
+                if dec[r] <= full_dec:  # the quadratic region: the full step unchecked unless it is clipped
+                    clipped = False
+                    for i in range(4):
+                        cr[i] = min(max(th[i] + st[i], lo[i]), hi[i])
+                        clipped = clipped or cr[i] != th[i] + st[i]
+                if not clipped:
+                    for i in range(4):
+                        th[i] = cr[i]
+                    f_known[r], ph = False, _HEAD
+                elif not f_known[r]:  # this step will be checked: −ℓ at its start
+                    ph = _VALUE
+                else:
+                    slope[r] = _start_search(r, g, prev_g, scale, tries, th, st, lo, hi, cr)
+                    ph = _SEARCH
+            phase[r] = ph
+            if ph == _DONE:
+                _finish(th, st, g[r], h[r], lo, hi, cr, model_g[r], model_h[r])
+        n_d, n_f = 0, 0
+        for r in range(rows):  # the next round's sweeps
+            ph = phase[r]
+            if ph == _DONE:
                 continue
+            atr, src = at[r], (cand[r] if ph == _SEARCH else theta[r])
             for i in range(4):
-                atr[i] = cr[i] if ph == _SEARCH else th[i]
+                atr[i] = src[i]
             if ph in (_HEAD, _STUCK):
                 lanes[n_d] = r
                 n_d += 1

@@ -92,7 +92,10 @@ class AgentBatch:
         self.learns = np.array([_LEARNS[s] for s in self.strategies])
         self.adapts = np.array([_ADAPTS[s] for s in self.strategies])
         self.grid = irl.weight_grid(config.grid_size)
-        self.post = np.tile(irl.prior(self.grid, config.irl_prior), (r, 1))  # posterior over w_h (probabilities)
+        # posterior over w_h (probabilities); replaced at each update, never changed in place, so a belief
+        # can hold it as its snapshot
+        self.post = np.tile(irl.prior(self.grid, config.irl_prior), (r, 1))
+        self._wh: np.ndarray | None = None  # ŵ of self.post, computed once per update
         n = config.n_sites
         self.theta = np.zeros((r, 4))
         self.trust = np.zeros((r, n + 1))  # t_k used in the fit, clipped
@@ -112,8 +115,11 @@ class AgentBatch:
         return len(self.strategies)
 
     def wh_estimate(self) -> np.ndarray:
-        """ŵ: posterior mean for learners, the fixed robot weight for the non-learner."""
-        return np.where(self.learns, irl.posterior_mean(self.post, self.grid, self.compiled), self.config.robot_wh)
+        """ŵ: posterior mean for learners, the fixed robot weight for the non-learner (a copy)."""
+        if self._wh is None:
+            self._wh = np.where(self.learns, irl.posterior_mean(self.post, self.grid, self.compiled),
+                                self.config.robot_wh)
+        return self._wh.copy()
 
     def w_r(self, wh_hat: np.ndarray) -> np.ndarray:
         return np.where(self.adapts, wh_hat, self.config.robot_wh)
@@ -144,7 +150,7 @@ class AgentBatch:
         t_hat = alpha / (alpha + beta)
         q0 = q_no_robot(wh, d, cfg.kappa, cfg.reward_health, cfg.reward_time)
         return BatchBelief(
-            recommendation=res.recommendation, wh_mean=wh, posterior=self.post.copy(), w_r=wr,
+            recommendation=res.recommendation, wh_mean=wh, posterior=self.post, w_r=wr,
             alpha0=th[:, 0].copy(), beta0=th[:, 1].copy(), ws=th[:, 2].copy(), wf=th[:, 3].copy(),
             theta_at_bound=trust.bound_side(th, cfg.trust_bounds), theta_fitted=self.n_ratings > 1,
             trust_estimate=t_hat, p_follow=p_follow(t_hat, res.recommendation, q0),
@@ -158,6 +164,7 @@ class AgentBatch:
         cfg = self.config
         if self.n_ratings != self.n_outcomes + 1:
             raise RuntimeError("observe_outcome() must follow recommend() at the same site")
+        self._wh = None
         self.post = irl.update(self.post, self.grid, d, recommendation, action, self.last_trust(), cfg.kappa,
                                cfg.reward_health, cfg.reward_time, learns=self.learns, compiled=self.compiled)
         p_hat = performance(self.wh_estimate(), np.asarray(threat_present, float), recommendation,

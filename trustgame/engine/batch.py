@@ -70,20 +70,32 @@ _BELIEF_FIELDS = ("wh_mean", "trust_estimate", "p_follow", "q_no_robot", "q_robo
 
 
 def _empty_run(strategies: Sequence[str], missions: Sequence[Mission], n: int) -> MissionRun:
+    """A run to fill site by site. The (R, N) arrays are views of site-major storage (N, R): writing one site's
+    column for every row then writes contiguous memory (column writes into row-major arrays touched a cache
+    line per row and per field, ~7 % of a batch); ``_row_major`` gives the finished run the usual layout."""
     r = len(strategies)
 
-    def z(dtype: type = float) -> np.ndarray:
-        return np.zeros((r, n), dtype)
+    def z(dtype: type = float, cols: int = n) -> np.ndarray:
+        return np.zeros((cols, r), dtype).T
 
     return MissionRun(
         strategy=tuple(strategies),
         threat_present=np.stack([m.threat_present for m in missions]),
         drone_threat=np.stack([m.drone_threat for m in missions]),
-        recommendation=z(np.int8), action=z(np.int8), ratings=np.zeros((r, n + 1), int),
-        health=np.zeros((r, n + 1)), time_units=np.zeros((r, n + 1)),
+        recommendation=z(np.int8), action=z(np.int8), ratings=z(int, n + 1),
+        health=z(float, n + 1), time_units=z(float, n + 1),
         **{f: z() for f in _BELIEF_FIELDS}, performance=z(np.int8), final_wh_mean=np.zeros(r),
         final_posterior=np.zeros((r, 0)),
     )
+
+
+def _row_major(run: MissionRun) -> MissionRun:
+    """The run with every array in C order (the site-major storage of ``_empty_run`` copied once)."""
+    for f in fields(run):
+        v = getattr(run, f.name)
+        if isinstance(v, np.ndarray):
+            setattr(run, f.name, np.ascontiguousarray(v))
+    return run
 
 
 def _apply_outcome(config: ModelConfig, health: np.ndarray, time: np.ndarray, threat: np.ndarray,
@@ -121,7 +133,7 @@ def run_missions(config: ModelConfig, strategies: Sequence[str], missions: Seque
             getattr(run, f)[:, i] = getattr(b, f)
     run.final_wh_mean[:] = agents.wh_estimate()
     run.final_posterior = agents.post.copy()
-    return run
+    return _row_major(run)
 
 
 def simulate_single(config: ModelConfig, population: Population, strategy: str, mission: Mission,
@@ -151,7 +163,7 @@ def simulate_single(config: ModelConfig, population: Population, strategy: str, 
             getattr(run, f)[0, i] = getattr(belief, f)
     run.final_wh_mean[0] = agent.wh_mean
     run.final_posterior = agent.posterior[None, :]
-    return run
+    return _row_major(run)
 
 
 def informed_config(config: ModelConfig, population: Population) -> ModelConfig:

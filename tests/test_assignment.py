@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing as mp
 import re
@@ -298,3 +299,29 @@ def test_a_real_id_whose_session_expired_is_refused_naming_it_aborted(tmp_path):
     with pytest.raises(ValueError, match=rf"already has a real session \(aborted: {re.escape(str(old.path))}"):
         Protocol.start(study, tmp_path, "P01", "real")
     assert json.loads((old.path / "session.json").read_text(encoding="utf-8"))["status"] == "aborted"
+
+
+def test_under_the_lock_only_folders_changed_since_they_were_read_are_read_again(tmp_path, monkeypatch,
+                                                                                 session_json_reads):
+    """The real folders are read before the assignment lock (it was held ~300 ms with 500 sessions, and
+    concurrent starts queue behind it); under it, what another start created or changed meanwhile is
+    read again — and counted — and nothing else."""
+    study = load_study()
+    for k in range(5):
+        _session(tmp_path, study, k, "completed", pid=f"D{k}")
+    [d0] = [s.path for s in iter_sessions(tmp_path) if s.participant_id == "D0"]
+    changed = {}
+    real_lock = assignment.assignment_lock
+
+    @contextlib.contextmanager
+    def lock_after_another_start(root, mode):
+        with real_lock(root, mode):
+            if not changed:  # what a start that held the lock just before did, and a withdrawal
+                changed["new"] = SessionRecorder.create(tmp_path, "real", "X", study.session_info(5)).path
+                SessionRecorder.open(d0).update_session(status="withdrawn")
+                session_json_reads.clear()
+            yield
+
+    monkeypatch.setattr(assignment, "assignment_lock", lock_after_another_start)
+    assert new_session(tmp_path, "real", "P1", study).info["order_index"] == 0  # not 5: X holds it, 0 is free
+    assert dict(session_json_reads) == {changed["new"].name: 1, d0.name: 1}

@@ -172,8 +172,9 @@ class Arrival:
     assignment lock, which concurrent starts queue behind).
 
     Rules 0–2 need only the folders that may be the participant's (``reader.participant_scan``), read
-    when the arrival is made, under the participant's lock: no other start can change those. Rule 3 adds,
-    under the assignment lock, every other real folder — where concurrent starts create theirs.
+    when the arrival is made, under the participant's lock: no other start can change those. Rule 3 adds
+    every other real folder — where concurrent starts create theirs — as it is under the assignment lock
+    (:meth:`new_session`).
     """
 
     def __init__(self, sessions_root: Path | str, run_mode: str, participant_id: str) -> None:
@@ -228,18 +229,19 @@ class Arrival:
                              f"({done[-1].status}: {done[-1].path}); nothing was changed — use a new "
                              f"participant ID")
 
-    def real_sessions(self) -> list[SessionInfo]:
-        """Every readable real session, for rule 3's counts: the folders not read yet are read now (so
-        call it under the assignment lock)."""
+    def _real_scanner(self) -> SessionScanner:
+        """A scanner of the real folders not read yet (in run mode real: the other participants')."""
         if self.run_mode != "real":
-            return iter_sessions(self.root, ("real",))
-        others = SessionScanner(self.root, ("real",),
-                                only=lambda name: not maybe_participants(name, self.participant_id)).scan()
-        return [*self._read, *others.sessions]
+            return SessionScanner(self.root, ("real",))
+        return SessionScanner(self.root, ("real",), only=lambda name: not maybe_participants(name, self.participant_id))
 
     def new_session(self, study: StudyConfig, order: int | None = None,
                     extra_info: Mapping[str, Any] | None = None) -> SessionRecorder:
         """Create the participant's new session folder with its order (rules 2–4).
+
+        The real folders are read for rule 3 before the assignment lock is taken; under it, the same
+        scanner reads again only the folders created or changed meanwhile (a ``stat`` of the others), so
+        the lock is held for milliseconds while each start still counts every session as it is then.
 
         ``order`` overrides counterbalancing (``--order K``); ``extra_info`` is added to session.json (the
         missions' layouts). Raises ``ValueError`` (a used real ID, an order out of range) before anything
@@ -248,10 +250,15 @@ class Arrival:
         self.check_new_participant()
         if order is not None:
             study.order(order)  # ValueError naming the allowed range
+        real = self._real_scanner()
+        if order is None:
+            real.scan()
         with assignment_lock(self.root, self.run_mode):  # concurrent starts see each other's new sessions
-            index = _order_index(self.real_sessions(), study) if order is None else order
+            if order is None:
+                now = real.scan().sessions
+                order = _order_index([*self._read, *now] if self.run_mode == "real" else now, study)
             return SessionRecorder.create(self.root, self.run_mode, self.participant_id,
-                                          {**study.session_info(index), **(extra_info or {})})
+                                          {**study.session_info(order), **(extra_info or {})})
 
 
 def session_to_resume(sessions_root: Path, run_mode: str, participant_id: str) -> Path | None:

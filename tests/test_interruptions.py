@@ -15,6 +15,7 @@ import pytest
 from scripted import answer, play, read_rows, tiny_study
 from trustgame.study import schema, steps
 from trustgame.study.protocol import Protocol
+from trustgame.study.timestamps import parse_utc
 from trustgame.study.verify import verify_session
 
 
@@ -226,15 +227,15 @@ def test_an_interruption_is_logged_and_fsynced_when_it_begins_and_again_when_it_
     proto.interruption_ended("withdraw_dialog")
     (ended,) = events(proto, "interruption")
     assert ended["start_utc"] == began["start_utc"] and ended["duration_s"] == pytest.approx(6.0)
-    assert proto.recorder.info["schema_version"] == schema.SCHEMA_VERSION == 6
+    assert proto.recorder.info["schema_version"] == schema.SCHEMA_VERSION >= 6
     assert "interruption_began" in schema.SCHEMA_CHANGES[6] and "interruption_began" in schema.EVENT_TYPES
     assert schema.codebook()["changes"]["6"] == schema.SCHEMA_CHANGES[6]
 
 
 def test_a_session_killed_with_the_dialog_open_resumes_verifies_and_counts_no_second_twice(tmp_path):
     """The process dies with the withdraw dialog open (its began logged, no end): the session resumes, the
-    gap is one suspended interruption from the began (the last the process logged), the resumed site is
-    timed anew with none of the dialog's seconds, and the whole session verifies."""
+    gap is one suspended interruption from the began (the last the process logged), the resumed site counts
+    its time up to the dialog and none of the dialog's seconds, and the whole session verifies."""
     now = Clock()
     study = tiny_study(3)
     proto = Protocol.start(study, tmp_path, "B2", "sim", order=0, clock=now)
@@ -254,11 +255,13 @@ def test_a_session_killed_with_the_dialog_open_resumes_verifies_and_counts_no_se
     now += 4
     resumed.answer(site.recommendation)
     [choice] = [e for e in events(resumed, "choice") if e["key"] == ["site", 1, 1]]
-    assert choice["rt_s"] == pytest.approx(4.0) and choice["interrupted_s"] == 0.0
+    [shown] = [e for e in events(resumed, "site_shown") if e["key"] == ["site", 1, 1]]
+    before = (parse_utc(began["utc"]) - parse_utc(shown["utc"])).total_seconds()  # the log's times, to the began
+    assert choice["rt_s"] == pytest.approx(before + 4.0) and choice["interrupted_s"] == 0.0
     play(resumed)
     resumed.close()
     row = read_rows(resumed.session_dir, "trials.csv", drop_volatile=False)[0]
-    assert float(row["decision_rt_s"]) == pytest.approx(4.0) and float(row["decision_interrupted_s"]) == 0.0
+    assert float(row["decision_rt_s"]) == pytest.approx(before + 4.0) and float(row["decision_interrupted_s"]) == 0.0
     assert not [e for e in events(resumed, "interruption") if e["cause"] == "withdraw_dialog"]
     verdict = verify_session(resumed.session_dir)
     assert verdict.ok and verdict.status == "completed" and not verdict.problems, verdict.problems

@@ -18,7 +18,7 @@ from scripted import play, tiny_study
 from trustgame.study import schema, step_kinds
 from trustgame.study.course import Course
 from trustgame.study.integrity import SessionDisagrees
-from trustgame.study.interruptions import ResponseWindow, check_cause, measured_in
+from trustgame.study.interruptions import EarlierSittings, ResponseWindow, check_cause, measured_in
 from trustgame.study.jumps import MISSION, MISSION_END, NEXT_SITE, Jumps
 from trustgame.study.protocol import Protocol
 from trustgame.study.recorder import SessionRecorder
@@ -128,12 +128,12 @@ def test_the_course_names_the_step_to_answer_the_one_shown_and_comes_back_after_
     course.advance()
     assert course.pos == 1 and course.shown_key() == ["instructions"]
     notices = step_kinds.on_resume(tiny_study(3), step_kinds.SEQUENCE)
-    resumed_at = object()
-    course.show_first(notices, resumed_at, True)  # type: ignore[arg-type]
+    resumed_at = (object(), True, EarlierSittings(4.0, 1.0))  # the step, its clock ran, its earlier sittings
+    course.show_first(notices, resumed_at)  # type: ignore[arg-type]
     assert course.shown_key() == list(notices[0].key) and course.at_step() == ["instructions"]
     assert course.back() is None  # a notice is still due
     course.advance()
-    assert course.pos == 1 and course.back() == (resumed_at, True)
+    assert course.pos == 1 and course.back() == resumed_at
     assert course.back() is None  # once
     course.pos = len(plan)
     assert course.done and course.planned() is None and course.at_step() == ["end"]

@@ -3,6 +3,7 @@ the gap is one ``suspended`` interruption (issue 11.2)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from datetime import timedelta
 from pathlib import Path
@@ -48,7 +49,8 @@ def test_a_resumed_session_says_where_it_goes_on_and_logs_the_gap_as_one_interru
     resumed = Protocol.start(study, tmp_path / "b", "W1", "sim", clock=lambda: now[0])
     assert resumed.step == steps.WelcomeBack(place="site", mission=2, n_missions=3, site=2, n_sites=3)
     now[0] += 50.0  # reading the notice: not the site's response time, not the mission clock
-    assert resumed.answer(None) == site
+    again = resumed.answer(None)  # the same site; its clock shows what it showed when the participant left
+    assert dataclasses.replace(again, mission_clock_s=site.mission_clock_s) == site
     now[0] += 2.0
     resumed.answer(answer(resumed.step))
     play(resumed)
@@ -61,7 +63,10 @@ def test_a_resumed_session_says_where_it_goes_on_and_logs_the_gap_as_one_interru
     assert gap["duration_s"] == pytest.approx(wall) and gap["duration_s"] >= 0
     assert back["key"] == ["welcome_back"] and back["value"] is None
     row = next(r for r in read_rows(folder, "trials.csv", drop_volatile=False) if (r["mission"], r["site"]) == ("2", "2"))
-    assert float(row["decision_rt_s"]) == pytest.approx(2.0) and float(row["decision_interrupted_s"]) == 0.0
+    [shown] = [e for e in events(folder, "site_shown") if e["key"] == ["site", 2, 2]]
+    before = (parse_utc(suspend["utc"]) - parse_utc(shown["utc"])).total_seconds()  # on the site before leaving
+    assert float(row["decision_rt_s"]) == pytest.approx(before + 2.0) and float(row["decision_interrupted_s"]) == 0.0
+    assert again.mission_clock_s == pytest.approx(site.mission_clock_s + before)
     for name in FILES:  # the notice changes no row
         assert read_rows(folder, name) == read_rows(ref.session_dir, name), name
     verdict = verify_session(folder)

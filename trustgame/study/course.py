@@ -12,8 +12,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from trustgame.study.interruptions import EarlierSittings
 from trustgame.study.step_kinds import Planned
 from trustgame.study.steps import Step
+
+Resumed = tuple[Step, bool, EarlierSittings]
+"""The step a resume goes on at, after its notices: its view, whether its mission clock ran, and what its
+earlier sittings add to its times."""
 
 
 class Course:
@@ -25,7 +30,7 @@ class Course:
         """The planned step to answer next (``len(plan)`` once every one is answered)."""
         self.notices: list[Planned] = []
         """On-resume steps still to show, before the planned one."""
-        self._resumed: tuple[Step, bool] | None = None  # the step resumed at, and whether its clock ran
+        self._resumed: Resumed | None = None
 
     @property
     def done(self) -> bool:
@@ -56,13 +61,13 @@ class Course:
         else:
             self.pos += 1
 
-    def show_first(self, notices: Sequence[Planned], step: Step, clock_ran: bool) -> None:
-        """A resume shows ``notices`` before ``step``, the step it resumed at (whose mission clock ran or not)."""
+    def show_first(self, notices: Sequence[Planned], resumed: Resumed) -> None:
+        """A resume shows ``notices`` before ``resumed``, the step it resumed at."""
         self.notices = list(notices)
-        self._resumed = (step, clock_ran) if notices else None
+        self._resumed = resumed if notices else None
 
-    def back(self) -> tuple[Step, bool] | None:
-        """Once the last notice is answered: the step resumed at and whether its mission clock ran (once)."""
+    def back(self) -> Resumed | None:
+        """Once the last notice is answered: the step resumed at (once)."""
         if self._resumed is None or self.notices:
             return None
         back, self._resumed = self._resumed, None

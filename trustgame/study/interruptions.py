@@ -10,7 +10,12 @@ records, next to its response time, how many seconds of its response window were
 ``rt_s − interrupted_s`` (the codebook says so).
 
 A session that was left and resumed is one ``suspended`` interruption, logged by the welcome-back step
-(``step_kinds.WelcomeBackKind``) when the participant goes on: from :func:`left_at` until then.
+(``step_kinds.WelcomeBackKind``) when the participant goes on: from when they left
+(:attr:`EarlierSittings.left_utc`) until then. The step it resumes at was on screen before, in one or
+more earlier *sittings* (:func:`earlier_sittings`): their seconds, and the interrupted seconds in them,
+are carried into its response time and its ``interrupted_s`` (:attr:`ResponseWindow.carried`), and its
+mission clock goes on from where it stood, so a step answered in two sittings is timed as one answered in
+one, the gap left out.
 
 Two interruptions at once (a dialog open while the window is too small) are two events, but their
 seconds count once: :class:`Interruptions` adds up the time *anything* was open. An interruption still
@@ -32,7 +37,7 @@ from typing import Any
 
 from trustgame.study import schema
 from trustgame.study.session_state import SessionState
-from trustgame.study.timestamps import format_utc, utc_now
+from trustgame.study.timestamps import format_utc, parse_utc, utc_now
 
 NEW_PROCESS_EVENTS = frozenset({"start", "resume"})
 """A process starts showing the session: whatever the one before had open ended with it, unlogged."""
@@ -109,6 +114,9 @@ class ResponseWindow:
         self.shown_at = clock()
         self._gaps = Interruptions(self.shown_at)
         self._held = False  # an interruption stopped the mission clock, which was running
+        self.carried = EarlierSittings()
+        """What the step on screen was before the session was left (a resumed step; zero for any other):
+        its seconds count in the answer's response time, its interrupted ones in ``interrupted_s``."""
 
     @property
     def causes(self) -> tuple[str, ...]:
@@ -120,8 +128,12 @@ class ResponseWindow:
         return self._at(age_s, self.shown_at)
 
     def covered(self, t: float) -> float:
-        """Seconds of the window up to clock time ``t`` that were interrupted."""
-        return self._gaps.covered(t)
+        """Seconds of the window up to clock time ``t`` that were interrupted, the earlier sittings' included."""
+        return self._gaps.covered(t) + self.carried.interrupted_s
+
+    def response_time(self, t: float) -> float:
+        """The response time of an answer given at clock time ``t``, the earlier sittings' seconds included."""
+        return t - self.shown_at + self.carried.seconds
 
     def begin(self, cause: str, age_s: float, step: Sequence[Any]) -> dict[str, Any] | None:
         """``cause`` took ``step`` away ``age_s`` ago: the mission clock stops, unless something already had.
@@ -195,19 +207,79 @@ def measured_in(schema_version: Any) -> bool:
     return "decision_interrupted_s" in schema.csv_columns(schema.TRIALS_FILE, schema_version)
 
 
-def left_at(events: Sequence[dict[str, Any]], answer_kinds: Collection[str]) -> str | None:
-    """When the participant last left a session being resumed (UTC), from its log (``events``, before the
-    resume's own): the first ``suspend`` after their last answer (to a planned step or an on-resume notice);
-    after a kill, which logs nothing, the last event its process logged. None for an empty log."""
-    last = max((i for i, e in enumerate(events) if e.get("kind") in answer_kinds and "key" in e), default=-1)
-    before: dict[str, Any] | None = events[last] if last >= 0 else None
+@dataclass(frozen=True)
+class EarlierSittings:
+    """How long a resumed step was on screen before the session was left, from its log."""
+
+    seconds: float = 0.0
+    """The step's time on screen in every earlier sitting (from when it was shown, or the participant went
+    on from the welcome-back notice, to when they left: the ``suspend`` event, or after a kill, which logs
+    nothing, the last event its process logged)."""
+    interrupted_s: float = 0.0
+    """Of those seconds, the ones an interruption covered (overlapping ones once)."""
+    left_utc: str | None = None
+    """When the participant last left the session (the ``suspended`` interruption starts there)."""
+
+    @property
+    def net_s(self) -> float:
+        """The seconds the step was really there: what the mission clock and a search wait count."""
+        return max(0.0, self.seconds - self.interrupted_s)
+
+
+def earlier_sittings(events: Sequence[dict[str, Any]], steps_begin: Collection[str], returns: Collection[str],
+                     shown: str | None = None) -> EarlierSittings:
+    """The sittings of the step a session resumes at, from its log ``events`` (before the resume's own).
+
+    ``steps_begin``: the event kinds after which another step is current (answers to planned steps,
+    jumps); ``returns``: those that show the step again in a resumed process (the welcome-back notice's
+    answer); ``shown``: the step's own showing event, if it logs one (its first sitting starts there).
+    Times are the events' UTC times: two processes' monotonic clocks are not comparable."""
+    if not events:
+        return EarlierSittings()
+    last = max((i for i, e in enumerate(events) if e.get("kind") in steps_begin and "key" in e), default=-1)
+    before = events[max(last, 0)]
+    start: str | None = str(before.get("utc"))  # None while the step is not on screen
+    first = True  # still in the sitting the step was first shown in
+    sittings: list[tuple[str, str]] = []
     for event in events[last + 1:]:
-        if event.get("kind") == "suspend":
-            return str(event.get("utc"))
-        if event.get("kind") == "resume":  # a resumed process that was killed before any answer
-            break
+        kind, utc = event.get("kind"), str(event.get("utc"))
+        if kind == shown and first:
+            start = utc
+        elif kind in ("suspend", "resume") and start is not None:  # left: said so, or killed (a new process)
+            sittings.append((start, utc if kind == "suspend" else str(before.get("utc"))))
+            start, first = None, False
+        if kind in returns:
+            start, first = utc, False
         before = event
-    return None if before is None else str(before.get("utc"))
+    if start is not None:  # killed: nothing logged after its last event
+        sittings.append((start, str(before.get("utc"))))
+    spans = [span for a, b in sittings if (span := _span(a, b)) is not None]
+    gaps = [span for e in events[last + 1:] if e.get("kind") == "interruption" and e.get("cause") != "suspended"
+            and (span := _span(e.get("start_utc"), e.get("end_utc"))) is not None]
+    return EarlierSittings(sum((end - begin).total_seconds() for begin, end in spans), _covered(spans, gaps),
+                           sittings[-1][1] if sittings else None)
+
+
+Span = tuple[datetime.datetime, datetime.datetime]
+
+
+def _span(start: object, end: object) -> Span | None:
+    """The times ``start`` .. ``end`` (None if either is not a session time: a hand-edited log)."""
+    begin, finish = parse_utc(start), parse_utc(end)
+    return None if begin is None or finish is None else (begin, max(begin, finish))
+
+
+def _covered(sittings: Sequence[Span], gaps: Sequence[Span]) -> float:
+    """Seconds of the ``sittings`` during which any of the ``gaps`` was open (overlapping gaps once)."""
+    total = 0.0
+    for begin, end in sittings:
+        clipped = sorted((max(a, begin), min(b, end)) for a, b in gaps if a < end and b > begin)
+        reach = begin
+        for a, b in clipped:
+            if b > reach:
+                total += (b - max(a, reach)).total_seconds()
+                reach = b
+    return total
 
 
 class OpenInterruptions:

@@ -148,7 +148,11 @@ class Protocol:
             recorder.update_session(**lagging)
         notices = [] if proto.finished else step_kinds.on_resume(study, proto._kinds)
         if notices:
-            stepper.show_first(notices, interruptions.left_at(log.events, {k.event for k in proto._kinds}))
+            begins = step_kinds.replayed_events(proto._kinds) | {jumps.JUMP_EVENT}  # after these, another step
+            earlier = interruptions.earlier_sittings(log.events, begins, {n.kind.event for n in notices},
+                                                     current.kind.shown_event if current is not None else None)
+            version = int(recorder.info.get("schema_version") or 1)
+            stepper.show_first(notices, earlier, carry=version >= schema.RESUMED_TIMES_SINCE)
         return proto
 
     # -- public API -----------------------------------------------------------------------------------
@@ -187,7 +191,7 @@ class Protocol:
             raise ValueError("the session is over: no step to answer")
         at = self._window.answered(age_s)
         with self._guard:
-            self._stepper.apply(value, at - self._window.shown_at, None, at=at)
+            self._stepper.apply(value, self._window.response_time(at), None, at=at)
         return self._stepper.step
 
     def terminal_resized(self, width: int, height: int) -> None:

@@ -2,7 +2,9 @@
 
 Resuming replays the logged answers through the same step kinds with recording off (``Protocol.rebuild``,
 which ``Stepper.replay`` does), so the agent, the missions and every later row are exactly what an
-uninterrupted run would give (times included: a row records when its answer was logged). A replayed
+uninterrupted run would give (times included: a row records when its answer was logged); the step it
+resumes at then goes on where the participant left it (``Stepper.show_first``, from
+``interruptions.earlier_sittings``). A replayed
 step whose logged showing records another agent's belief makes the rebuild *diverged*: this version's
 engine computes differently, and a resume then refuses rather than give the participant another agent.
 

@@ -18,7 +18,7 @@ from typing import Any
 from trustgame.engine.config import STRATEGIES
 from trustgame.study.timestamps import parse_utc
 
-SCHEMA_VERSION = 6
+SCHEMA_VERSION = 7
 """Bumped whenever a column is added, removed or changes meaning (:data:`SCHEMA_CHANGES` says what each did)."""
 
 SCHEMA_CHANGES: dict[int, str] = {
@@ -32,12 +32,18 @@ SCHEMA_CHANGES: dict[int, str] = {
     6: ("events: interruption_began, logged (fsynced) when an interruption begins, so a live monitor sees it "
         "open; the interruption event at its end is unchanged. One without its end was open when its process "
         "stopped."),
+    7: ("A resumed step's response time (decision_rt_s, rating_rt_s, questionnaire rt_s, the answer events' rt_s) "
+        "and interrupted seconds include its time on screen before the session was left, not only the time "
+        "since it was shown again; session.json environment: no_color."),
 }
 """The changelog of the data contract: what each schema version added or changed."""
 
-READABLE_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
+READABLE_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7)
 """Versions this version reads, verifies and resumes: a session keeps the columns of the version that
 created it (:func:`csv_columns`)."""
+
+RESUMED_TIMES_SINCE = 7
+"""The schema version from which a resumed step's times carry its earlier sittings (before: timed anew)."""
 
 DEFAULT_SESSIONS_DIR = "sessions"
 """The sessions folder every command uses unless given ``--sessions-dir`` (relative to the working folder)."""
@@ -393,7 +399,7 @@ EVENT_TYPES: dict[str, str] = {
                 "quit\"); resumable"),
     "welcome_back": ("The participant went on from the \"welcome back — you are at mission M, site S\" notice a resumed "
                      "session shows first (key [\"welcome_back\"], value null, rt_s); never replayed. The step it "
-                     "resumed at is timed anew from when it is shown again"),
+                     "resumed at goes on where it was left: see conventions.response_times"),
     "abort": "An interrupted session was not resumed within the study's resume limit; data kept",
     JUMP_EVENT: ("Pilot sessions only: the researcher jumped (trustgame.study.jumps) from the step key to the step to "
              "(['end'] for the session's end); target next_site | mission_end | mission (with mission); "
@@ -467,7 +473,14 @@ def response_time_convention() -> str:
             "of those seconds something covered the step (overlapping interruptions once); questionnaire items "
             "have no such column, their step's interruption events say it. Over SSH or in a browser "
             "(session.json environment.transport) each input crosses the network before it is stamped, and the "
-            "screen after it is drawn; after a resume, a step's time starts when it is shown again")
+            "screen after it is drawn. A step answered after a resume (a suspended interruption names it as its "
+            "step) is timed as if answered in one sitting: its time on screen before the session was left (from "
+            "the log's UTC times, from when it was shown to the suspend event — after a kill, which logs nothing, "
+            "to the last event that process logged) plus the time since it was shown again, the welcome-back "
+            "notice answered; its interrupted seconds count the interruptions of both sittings, and the gap "
+            "itself (the suspended interruption) is in neither; the answer event's earlier_s says how many of its "
+            "rt_s seconds are from before the session was left (and a questionnaire item's rt_s adds them too). "
+            "Sessions of schema version 6 and before timed such a step anew from when it was shown again")
 
 
 def codebook() -> dict[str, Any]:
@@ -487,7 +500,9 @@ def codebook() -> dict[str, Any]:
             "response_times": response_time_convention(),
             "mission_clock": ("The site screen's clock and the events' mission_clock_s: seconds of the mission so "
                               "far, running while a site is decided and searched and standing still during "
-                              "trust ratings, questionnaires and interruptions"),
+                              "trust ratings, questionnaires and interruptions; after a resume it went on from "
+                              "its reading when the participant left (a search left half-waited waits only "
+                              "what was left of it), standing still during the welcome-back notice"),
         },
         "changes": {str(v): text for v, text in SCHEMA_CHANGES.items()},
         "files": {

@@ -57,6 +57,10 @@ class MissionClock:
         if self.running_since is not None:
             self.running_since = self.now()
 
+    def hold(self, elapsed_s: float) -> None:
+        """Stand still at ``elapsed_s`` (a resumed session's clock, until its step is shown again)."""
+        self.elapsed_s, self.running_since = float(elapsed_s), None
+
 
 @dataclass
 class MissionState:
@@ -145,6 +149,11 @@ class SessionState:
         self.answer_interrupted_s: float | None = None
         """Seconds of the answer's response window that were interrupted (its event's ``interrupted_s``;
         None in a session recorded before it was measured)."""
+        self.answer_earlier_s = 0.0
+        """Seconds of the answer's response time from before the session was left (its event's ``earlier_s``;
+        0 for a step answered in one sitting): a time inside the answer (a questionnaire item's) adds them."""
+        self.replayed_at: float | None = None
+        """The clock time mission clocks stood at while :meth:`replay` rebuilt the state (kept after it)."""
         self.derived: dict[str, list[dict[str, Any]]] = {}
         """Every row a replay re-derived from the log, per CSV, in order."""
         self.session_updates: dict[str, Any] = {}
@@ -154,7 +163,7 @@ class SessionState:
         """A fresh mission (its agent knows nothing yet; its clock is stopped)."""
         strategy = self.strategy_order[position - 1]
         self.mission = MissionState(position=position, strategy=strategy, mission=self.missions[position - 1],
-                                    agent=make_agent(strategy, self.study.model), clock=MissionClock(self.now),
+                                    agent=make_agent(strategy, self.study.model), clock=MissionClock(self.mission_now),
                                     health=self.study.model.health_start)
         return self.mission
 
@@ -174,6 +183,11 @@ class SessionState:
 
     def mission_clock(self) -> float:
         return self.mission.clock.read() if self.mission is not None else 0.0
+
+    def mission_now(self) -> float:
+        """The time mission clocks read: the Protocol's clock, standing still while a replay rebuilds the
+        state (the replay's own fraction of a second is no time the participant spent)."""
+        return self.replayed_at if self.replaying and self.replayed_at is not None else self.now()
 
     def row_ids(self) -> dict[str, Any]:
         """The columns that open every CSV row of this session."""
@@ -201,8 +215,8 @@ class SessionState:
 
     @contextlib.contextmanager
     def replay(self) -> Iterator[None]:
-        """Rebuild the state from the logged answers, writing nothing."""
-        self.replaying = True
+        """Rebuild the state from the logged answers, writing nothing (mission clocks stand still)."""
+        self.replaying, self.replayed_at = True, self.now()
         try:
             yield
         finally:

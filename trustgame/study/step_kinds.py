@@ -12,6 +12,10 @@ for the session's steps, and its Stepper (``stepper.py``) calls the current step
 5. the Stepper logs ``{"kind": event, "key": [...], "value": ..., "rt_s": ...}`` in ``events.jsonl``;
 6. :meth:`StepKind.commit` — update the session's state and write CSV rows (oTree's ``before_next_page``).
 
+The step a resumed session goes on at passes through :meth:`StepKind.resumed` (a search goes on where it
+stood); a time a kind records from its answer adds ``SessionState.answer_earlier_s``, the step's time on
+screen before the session was left.
+
 Resume replays the logged answers through steps 1, 3, 4 and 6 with recording off (``SessionState.replay``),
 so the state a kind builds must follow from the study, the earlier state and the logged answers alone;
 a time a kind records is ``SessionState.answer_utc`` (when the answer was logged), never the clock.
@@ -43,6 +47,7 @@ A step key is a tuple: ``(name,)`` at session scope, ``(name, mission)`` at miss
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import json
 from collections.abc import Mapping, Sequence
@@ -58,6 +63,7 @@ from trustgame.engine.rewards import myopic_action
 from trustgame.study import steps
 from trustgame.study.config import StudyConfig
 from trustgame.study.integrity import close
+from trustgame.study.interruptions import EarlierSittings
 from trustgame.study.questionnaires import Instrument
 from trustgame.study.schema import participant_code
 from trustgame.study.session_state import PracticeState, SessionState
@@ -111,6 +117,11 @@ class StepKind:
 
     def commit(self, state: SessionState, key: Key, value: Any, rt: float | None) -> None:
         """Apply a validated, logged answer: update ``state`` and write rows through it."""
+
+    def resumed(self, view: steps.Step, earlier: EarlierSittings) -> steps.Step:
+        """The view-model of this step when a resumed session goes on at it, ``earlier`` being its time
+        on screen before the session was left (the default: the step as it is)."""
+        return view
 
     def reproduces(self, state: SessionState, key: Key, logged: dict[str, Any]) -> str | None:
         """Replaying: why the step as entered now is not what its logged ``shown_event`` recorded, or None.
@@ -205,6 +216,13 @@ def _nan_if_none(rt: float | None) -> float:
     return float("nan") if rt is None else float(rt)
 
 
+def _waited(view: steps.Step, earlier: EarlierSittings) -> steps.Step:
+    """A search left half-waited goes on where it stood: the wait runs only while its screen is up."""
+    if not isinstance(view, steps.Outcome):
+        return view
+    return dataclasses.replace(view, waited_s=min(view.wait_s, earlier.net_s))
+
+
 def _header(study: StudyConfig, mission: int, practice: bool = False) -> steps.MissionHeader:
     return steps.MissionHeader(mission=mission, n_missions=study.missions, practice=practice)
 
@@ -271,6 +289,9 @@ class PracticeSiteKind(_PracticeKind):
 
 class PracticeOutcomeKind(_PracticeKind):
     name, event = "practice_outcome", "outcome"
+
+    def resumed(self, view: steps.Step, earlier: EarlierSittings) -> steps.Step:
+        return _waited(view, earlier)
 
     def view(self, state: SessionState, key: Key) -> steps.Step:
         st, p = state.study, state.practice_site
@@ -373,6 +394,12 @@ class SiteKind(StepKind):
     def validate(self, study: StudyConfig, key: Key, value: Any) -> steps.Choice:
         return steps.as_choice(value)
 
+    def resumed(self, view: steps.Step, earlier: EarlierSittings) -> steps.Step:
+        """The clock on the top bar shows what it showed when the participant left."""
+        if not isinstance(view, steps.Site):
+            return view
+        return dataclasses.replace(view, mission_clock_s=view.mission_clock_s + earlier.net_s)
+
     def commit(self, state: SessionState, key: Key, value: Any, rt: float | None) -> None:
         state.current_mission.action = value
         state.current_mission.decision_rt = _nan_if_none(rt)
@@ -381,6 +408,9 @@ class SiteKind(StepKind):
 
 class OutcomeKind(StepKind):
     name, event, scope = "outcome", "outcome", Scope.SITE
+
+    def resumed(self, view: steps.Step, earlier: EarlierSittings) -> steps.Step:
+        return _waited(view, earlier)
 
     def view(self, state: SessionState, key: Key) -> steps.Step:
         st, ms, i = state.study, state.current_mission, key[2]
@@ -472,10 +502,11 @@ class QuestionnaireKind(StepKind):
 
     def commit(self, state: SessionState, key: Key, value: Any, rt: float | None) -> None:
         _, m, q = key
-        inst = state.study.questionnaires[q]
+        inst, earlier = state.study.questionnaires[q], state.answer_earlier_s  # a page left and resumed: its first sitting
         state.write("questionnaires.csv", [{
             **state.row_ids(), "mission": m, "strategy": state.strategy_order[m - 1], "instrument": inst.id,
-            "item_id": item_id, "response": r, "rt_s": _nan_if_none(irt), "check_passed": _passed(inst, item_id, r)}
+            "item_id": item_id, "response": r, "rt_s": _nan_if_none(None if irt is None else irt + earlier),
+            "check_passed": _passed(inst, item_id, r)}
             for item_id, (r, irt) in value.items()])
 
 

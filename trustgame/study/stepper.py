@@ -16,7 +16,7 @@ from typing import Any
 from trustgame.study import integrity, step_kinds, steps
 from trustgame.study.config import StudyConfig
 from trustgame.study.course import Course
-from trustgame.study.interruptions import ResponseWindow
+from trustgame.study.interruptions import EarlierSittings, ResponseWindow
 from trustgame.study.jumps import JUMP_EVENT, Jump, Jumps
 from trustgame.study.resume import ReplayLog
 from trustgame.study.session_state import SessionState
@@ -40,11 +40,11 @@ class Stepper:
         """The first replayed step this version's engine does not reproduce, or None."""
 
     def apply(self, value: Any, rt: float | None, mission_clock: float | None, utc: str | None = None,
-              interrupted: float | None = None, *, at: float | None = None) -> None:
+              interrupted: float | None = None, earlier: float | None = None, *, at: float | None = None) -> None:
         """Validate → log the answer (the source of truth) → commit (state and rows) → enter the next step.
 
         Live, ``at`` is when the answer was given (the clock's time). Replaying, ``rt``, ``mission_clock``,
-        ``utc`` and ``interrupted`` are the logged answer's."""
+        ``utc``, ``interrupted`` and ``earlier`` are the logged answer's."""
         planned, state = self._course.current(), self._state
         kind, key = planned.kind, planned.key
         value = kind.validate(self.study, key, value)
@@ -52,11 +52,15 @@ class Stepper:
         if at is not None:
             interrupted = self._window.covered(at)
             extra["interrupted_s"] = interrupted
+            earlier = self._window.carried.seconds
+            if earlier:  # a resumed step: this much of rt_s is from before the session was left
+                extra["earlier_s"] = earlier
         if state.mission is not None:
             extra["mission_clock_s"] = state.mission.clock.read(at)
         logged = state.log(kind.event, key=list(key), value=value, rt_s=rt, **extra)
         state.answer_utc = logged["utc"] if logged is not None else (utc or format_utc())
         state.answer_interrupted_s = interrupted if self._window.measured else None
+        state.answer_earlier_s = float(earlier or 0.0)
         if mission_clock is not None and state.mission is not None:
             state.mission.clock.set(mission_clock)
         self._window.release(state.now() if at is None else at)  # the step's own clock rules apply
@@ -68,10 +72,10 @@ class Stepper:
     def enter(self) -> steps.Step:
         """Make the current step :attr:`step` (its kind entered and, when live, its showing logged), or
         the End once every planned step is answered (a live session is then completed)."""
-        state = self._state
+        state, self._window.carried = self._state, EarlierSittings()
         back = self._course.back()
         if back is not None:  # the notices are answered: back at the step the session resumed at
-            self.step, clock_ran = back
+            self.step, clock_ran, self._window.carried = back
             if clock_ran and state.mission is not None:
                 state.mission.clock.start()
             return self.step
@@ -107,17 +111,23 @@ class Stepper:
                     self.land(self._jumps.replayed(event))
                 else:
                     self.apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"), event.get("utc"),
-                               event.get("interrupted_s"))
+                               event.get("interrupted_s"), event.get("earlier_s"))
 
-    def show_first(self, notices: Sequence[step_kinds.Planned], left_utc: str | None) -> None:
-        """A resume shows on-resume ``notices`` before the step it resumed at (the participant left at
-        ``left_utc``), with that step's mission clock paused until they are answered."""
+    def show_first(self, notices: Sequence[step_kinds.Planned], earlier: EarlierSittings, *, carry: bool) -> None:
+        """A resume shows on-resume ``notices`` before the step it resumed at, which then goes on where the
+        participant left it (``earlier``: its time on screen before): its mission clock, standing still
+        while the notices are up, reads what it read then (the replay took no time of it); its kind may
+        show it as it was then (``StepKind.resumed``: a search goes on where it stood); and with ``carry``
+        (the session's codebook says so, ``schema.RESUMED_TIMES_SINCE``) its response time and
+        interrupted seconds carry those of ``earlier``."""
         state, ms = self._state, self._state.mission
         current = self._course.planned()
-        state.resumed_at, state.left_utc = current.key if current else None, left_utc
-        self._course.show_first(notices, self.step, ms is not None and ms.clock.running)
+        state.resumed_at, state.left_utc = current.key if current else None, earlier.left_utc
+        clock_ran = ms is not None and ms.clock.running
         if ms is not None:
-            ms.clock.pause()
+            ms.clock.hold(ms.clock.read(at=state.replayed_at) + (earlier.net_s if clock_ran else 0.0))
+        step = current.kind.resumed(self.step, earlier) if current is not None else self.step
+        self._course.show_first(notices, (step, clock_ran, earlier if carry else EarlierSittings()))
         self.enter()
 
     def log_shown(self, planned: step_kinds.Planned) -> None:

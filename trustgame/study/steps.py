@@ -111,6 +111,7 @@ class Outcome:
     time_units_spent: float  # model time units this site cost
     search_s: float  # nominal search time of this site (shown)
     wait_s: float  # how long the driver really waits (search_s × time_scale)
+    waited_s: float = 0.0  # of it, waited before a resumed session was left (the wait goes on from there)
 
 
 @dataclass(frozen=True)

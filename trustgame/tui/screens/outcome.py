@@ -1,5 +1,7 @@
 """The search (a progress bar that really takes ``Outcome.wait_s``) and then the site's outcome.
 
+A resumed session's search goes on from what was waited before it was left (``Outcome.waited_s``).
+
 The wait only runs while this screen is active: a withdraw dialog or the "enlarge your terminal"
 overlay pauses it, so the participant never misses the search they are waiting out.
 """
@@ -38,8 +40,8 @@ class OutcomeScreen(StepScreen):
 
     def __init__(self, step: Outcome, mode: UIMode) -> None:
         super().__init__(step, mode)
-        self.elapsed = 0.0
-        self.searching = step.wait_s > 0
+        self.elapsed = step.waited_s  # a resumed search goes on where it stood
+        self.searching = step.wait_s > step.waited_s
         self._last_tick: float | None = None
         self._active = True
         self._timer: Timer | None = None
@@ -79,12 +81,12 @@ class OutcomeScreen(StepScreen):
     def load_body(self) -> None:
         o = self.step
         self._stop_timer()
-        self.elapsed = 0.0
-        self.searching = o.wait_s > 0
+        self.elapsed = o.waited_s  # a resumed search goes on where it stood
+        self.searching = o.wait_s > o.waited_s
         self._last_tick = None
         self._active = True
         set_text(self.query_one("#searching", Label), self.searching_text())
-        self.query_one(ProgressBar).update(progress=0)
+        self.query_one(ProgressBar).update(progress=100 * self.elapsed / o.wait_s if o.wait_s > 0 else 0)
         text = self.query_one("#outcome-text", Label)
         set_text(text, outcome_sentence(self.t, o))
         text.set_classes("threat" if o.threat_present else "clear")

@@ -23,7 +23,8 @@ def where_text(t: UIText, step: WelcomeBack) -> str:
 
 class WelcomeBackScreen(AcknowledgeScreen):
     """Shown before the step a resumed session stopped at; Continue (or Enter) goes on to it. The mission
-    clock stands still meanwhile, and the step's response time starts when it is shown again."""
+    clock stands still meanwhile: the step goes on where it was left, its time before and after this notice
+    counted, the notice's own not (``trustgame.study.interruptions``)."""
 
     TITLE_KEY = "top.welcome_back"
     CONTINUE_LABEL, CONTINUE_KEY = "welcome_back.continue", "welcome_back.key_continue"

@@ -44,3 +44,16 @@ async def test_tabs_ask_the_server_over_its_socket_and_count_alone_without_it(tm
     # the server is gone: the tab counts on by itself from the address's count, never brakes on none
     assert [second.wrong(), second.wrong()] == [3, 4]
     assert BrakeClient(tmp_path / "none.sock", "t").wrong() == 1
+
+
+def test_every_token_reaches_the_tab_as_the_value_of_code_brake() -> None:
+    """A token is the second value of ``play --code-brake SOCKET TOKEN`` on the tab's command line; one
+    beginning with ``-`` (1 in 64 of ``token_urlsafe``'s) read as an option, and that tab's game failed to
+    start ("argument --code-brake: expected 2 arguments"): the participant saw an empty page."""
+    from trustgame.cli import build_parser
+
+    service, parser = BrakeService(), build_parser()
+    for _ in range(2000):
+        token = service.open_tab("203.0.113.9")
+        assert parser.parse_args(["play", "--code-brake", "/run/brake.sock", token]).code_brake == [
+            "/run/brake.sock", token]

@@ -56,7 +56,7 @@ class BrakeService:
 
     def open_tab(self, address: str) -> str:
         """A new tab from ``address``: its token (valid until :meth:`close_tab`)."""
-        token = secrets.token_urlsafe(16)
+        token = secrets.token_hex(16)  # never begins with "-": it is an argument of the tab's command line
         self.tabs[token] = address
         return token
 

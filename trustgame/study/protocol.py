@@ -148,11 +148,7 @@ class Protocol:
             recorder.update_session(**lagging)
         notices = [] if proto.finished else step_kinds.on_resume(study, proto._kinds)
         if notices:
-            begins = step_kinds.replayed_events(proto._kinds) | {jumps.JUMP_EVENT}  # after these, another step
-            earlier = interruptions.earlier_sittings(log.events, begins, {n.kind.event for n in notices},
-                                                     current.kind.shown_event if current is not None else None)
-            version = int(recorder.info.get("schema_version") or 1)
-            stepper.show_first(notices, earlier, carry=version >= schema.RESUMED_TIMES_SINCE)
+            stepper.show_first(notices, log, proto._kinds)
         return proto
 
     # -- public API -----------------------------------------------------------------------------------

@@ -13,10 +13,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from trustgame.study import integrity, step_kinds, steps
+from trustgame.study import integrity, schema, step_kinds, steps
 from trustgame.study.config import StudyConfig
 from trustgame.study.course import Course
-from trustgame.study.interruptions import EarlierSittings, ResponseWindow
+from trustgame.study.interruptions import EarlierSittings, ResponseWindow, earlier_sittings
 from trustgame.study.jumps import JUMP_EVENT, Jump, Jumps
 from trustgame.study.resume import ReplayLog
 from trustgame.study.session_state import SessionState
@@ -113,15 +113,20 @@ class Stepper:
                     self.apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"), event.get("utc"),
                                event.get("interrupted_s"), event.get("earlier_s"))
 
-    def show_first(self, notices: Sequence[step_kinds.Planned], earlier: EarlierSittings, *, carry: bool) -> None:
+    def show_first(self, notices: Sequence[step_kinds.Planned], log: ReplayLog,
+                   kinds: Sequence[step_kinds.StepKind]) -> None:
         """A resume shows on-resume ``notices`` before the step it resumed at, which then goes on where the
-        participant left it (``earlier``: its time on screen before): its mission clock, standing still
-        while the notices are up, reads what it read then (the replay took no time of it); its kind may
-        show it as it was then (``StepKind.resumed``: a search goes on where it stood); and with ``carry``
-        (the session's codebook says so, ``schema.RESUMED_TIMES_SINCE``) its response time and
-        interrupted seconds carry those of ``earlier``."""
+        participant left it (its earlier sittings, from the replayed ``log``): its mission clock, standing
+        still while the notices are up, reads what it read then (the replay took no time of it); its kind
+        may show it as it was then (``StepKind.resumed``: a search goes on where it stood); and where the
+        session's codebook says so (``schema.RESUMED_TIMES_SINCE``) its response time and interrupted
+        seconds carry those of the earlier sittings."""
         state, ms = self._state, self._state.mission
         current = self._course.planned()
+        begins = step_kinds.replayed_events(kinds) | {JUMP_EVENT}  # after these, another step is current
+        earlier = earlier_sittings(log.events, begins, {n.kind.event for n in notices},
+                                   current.kind.shown_event if current is not None else None)
+        carry = int(state.recorder.info.get("schema_version") or 1) >= schema.RESUMED_TIMES_SINCE
         state.resumed_at, state.left_utc = current.key if current else None, earlier.left_utc
         clock_ran = ms is not None and ms.clock.running
         if ms is not None:

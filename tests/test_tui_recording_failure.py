@@ -49,15 +49,20 @@ async def _to_first_site(pilot, app) -> None:
         await play_step(pilot, app)
 
 
+async def _answer_a_site_read_only(pilot, app, monkeypatch, key: str, *, lock_too: bool) -> None:
+    """Play to the first site, remount read-only, answer it with ``key``: the failure screen is up."""
+    await _to_first_site(pilot, app)
+    _remount_read_only(monkeypatch, lock_too=lock_too)
+    await pilot.press(key)
+    await pilot.pause()
+    assert _failure_shown(app)
+
+
 @pytest.mark.parametrize("lock_too", [True, False], ids=["lock-unremovable", "lock-removed"])
 async def test_an_answer_that_cannot_be_saved_shows_the_researcher_screen(tmp_path, monkeypatch, lock_too):
     app = make_app(study=tiny_study(), sessions_root=tmp_path, participant_id="F01", run_mode="sim", mode=STILL)
     async with app.run_test(size=(100, 30)) as pilot:
-        await _to_first_site(pilot, app)
-        _remount_read_only(monkeypatch, lock_too=lock_too)
-        await pilot.press("y")
-        await pilot.pause()
-        assert _failure_shown(app)
+        await _answer_a_site_read_only(pilot, app, monkeypatch, "y", lock_too=lock_too)
         text = _on_screen(app)
         assert "Please call the researcher" in text and "saved" in text
         assert "the disk is read-only" in text and str(app.protocol.session_dir) in text  # for the researcher
@@ -73,11 +78,7 @@ async def test_in_a_locked_session_keys_do_not_close_the_researcher_screen(tmp_p
     app = make_app(study=tiny_study(), sessions_root=tmp_path, participant_id="F02", run_mode="sim",
                    mode=UIMode(locked=True, live_clock=False))
     async with app.run_test(size=(80, 24)) as pilot:
-        await _to_first_site(pilot, app)
-        _remount_read_only(monkeypatch, lock_too=False)
-        await pilot.press("n")
-        await pilot.pause()
-        assert _failure_shown(app)
+        await _answer_a_site_read_only(pilot, app, monkeypatch, "n", lock_too=False)
         assert "Press Enter" not in _on_screen(app)
         await pilot.press("enter", "ctrl+c", "ctrl+q", "escape")
         await pilot.pause()
@@ -185,11 +186,7 @@ async def test_the_screen_says_how_to_resume_in_each_mode(tmp_path, monkeypatch,
     app = make_app(study=tiny_study(), sessions_root=tmp_path, participant_id=participant, run_mode=run_mode,
                    mode=mode)
     async with app.run_test(size=(80, 24)) as pilot:
-        await _to_first_site(pilot, app)
-        _remount_read_only(monkeypatch, lock_too=False)
-        await pilot.press("y")
-        await pilot.pause()
-        assert _failure_shown(app)
+        await _answer_a_site_read_only(pilot, app, monkeypatch, "y", lock_too=False)
         text = " ".join(_on_screen(app).split())
         assert advice in text, text
         assert "run the same command again:" not in text

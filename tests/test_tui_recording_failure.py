@@ -172,8 +172,10 @@ def test_a_read_only_remount_mid_session_exits_2_with_the_message_from_the_cli(t
     ("pilot", "pilot_20261215_120000", False, {}, "run the same command again with --participant pilot_20261215_120000"),
     ("real", "F06", False, {}, "run the same command again with --participant F06"),
     ("real", "F06", True, {"SSH_CONNECTION": "10.0.0.5 50022 10.0.0.1 22"}, "the participant connects again"),
+    ("real", "F06", False, {"SSH_CONNECTION": "10.0.0.5 50022 10.0.0.1 22"},
+     "run the same command again with --participant F06"),
     ("real", "F06", False, {"TEXTUAL_DRIVER": "textual.drivers.web_driver:WebDriver"}, "reloads the page"),
-], ids=["pilot-auto-named", "play", "ssh-locked", "browser"])
+], ids=["pilot-auto-named", "play", "ssh-locked", "ssh-unlocked", "browser"])
 async def test_the_screen_says_how_to_resume_in_each_mode(tmp_path, monkeypatch, run_mode, participant, locked, env,
                                                           advice):
     """"Run the same command again" would start a new session for an auto-named pilot: the screen names the

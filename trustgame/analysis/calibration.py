@@ -27,7 +27,12 @@ from typing import Any
 import numpy as np
 
 from trustgame.analysis.human_studies import AAAI, HRI_EXP1, HRI_EXP2, MEASURES, STUDIES, HumanStudy
-from trustgame.analysis.power import QUESTIONNAIRE_MEASURES, measure_table, replicate_seeds
+from trustgame.analysis.power import (
+    QUESTIONNAIRE_MEASURES,
+    condition_and_error_ss_many,
+    measure_table,
+    replicate_seeds,
+)
 from trustgame.engine.batch import Instruments
 from trustgame.engine.config import STRATEGIES, ModelConfig
 from trustgame.engine.population import ItemScale, Population
@@ -47,10 +52,7 @@ def rm_f_many(y: np.ndarray) -> np.ndarray:
     many studies at once: ``y`` (R, n, k) → (R,); NaN where there is no error variance."""
     y = np.asarray(y, dtype=float)
     _, n, k = y.shape
-    grand = y.mean(axis=(1, 2))
-    ss_cond = n * ((y.mean(axis=1) - grand[:, None]) ** 2).sum(axis=1)
-    ss_subj = k * ((y.mean(axis=2) - grand[:, None]) ** 2).sum(axis=1)
-    ss_err = np.maximum(((y - grand[:, None, None]) ** 2).sum(axis=(1, 2)) - ss_subj - ss_cond, 0.0)
+    ss_cond, ss_err = condition_and_error_ss_many(y)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(ss_err > 0, (ss_cond / (k - 1)) / (ss_err / ((n - 1) * (k - 1))), np.nan)
 

@@ -45,6 +45,17 @@ def detects_adaptive_effect(result: RMAnovaResult, alpha: float = ALPHA) -> bool
     return True
 
 
+def condition_and_error_ss_many(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The one-way repeated-measures ANOVA's condition and error sums of squares (``rm_anova``'s formulas)
+    of many studies at once: ``y`` (R, n, k) → two (R,) arrays."""
+    _, n, k = y.shape
+    grand = y.mean(axis=(1, 2))
+    ss_cond = n * ((y.mean(axis=1) - grand[:, None]) ** 2).sum(axis=1)
+    ss_subj = k * ((y.mean(axis=2) - grand[:, None]) ** 2).sum(axis=1)
+    ss_err = np.maximum(((y - grand[:, None, None]) ** 2).sum(axis=(1, 2)) - ss_subj - ss_cond, 0.0)
+    return ss_cond, ss_err
+
+
 def detects_adaptive_effect_many(y: np.ndarray, alpha: float = ALPHA,
                                  strategies: Sequence[str] = STRATEGIES) -> np.ndarray:
     """:func:`detects_adaptive_effect` of ``rm_anova`` for many studies at once: ``y`` (R, n, k), its
@@ -62,10 +73,7 @@ def detects_adaptive_effect_many(y: np.ndarray, alpha: float = ALPHA,
     y = np.asarray(y, dtype=float)
     _, n, k = y.shape
     d = k - 1
-    grand = y.mean(axis=(1, 2))
-    ss_cond = n * ((y.mean(axis=1) - grand[:, None]) ** 2).sum(axis=1)
-    ss_subj = k * ((y.mean(axis=2) - grand[:, None]) ** 2).sum(axis=1)
-    ss_err = np.maximum(((y - grand[:, None, None]) ** 2).sum(axis=(1, 2)) - ss_subj - ss_cond, 0.0)
+    ss_cond, ss_err = condition_and_error_ss_many(y)
     df1, df2 = d, (n - 1) * d
     with np.errstate(divide="ignore", invalid="ignore"):
         f_val = np.where(ss_err > 0, (ss_cond / df1) / (ss_err / df2), np.where(ss_cond > 0, np.inf, np.nan))

@@ -12,6 +12,7 @@ import pytest
 import studies
 from scripted import to_first_site
 from trustgame.engine import sample_participants
+from trustgame.replay import load_session
 from trustgame.study import jumps, steps
 from trustgame.study.integrity import check_events, planned_keys
 from trustgame.study.protocol import Protocol
@@ -83,6 +84,11 @@ def test_jumps_skip_ahead_and_what_they_skip_is_never_written(tmp_path):
     assert info["status"] == "completed"
     verdict = verify_session(folder)
     assert verdict.ok, verdict.problems
+    notes = [n.rsplit(", ", 1)[0] for n in load_session(folder).notes if n.startswith("pilot jump")]
+    assert notes == [  # the replay says where each jump went and what it left unrecorded
+        "pilot jump from mission 1, site 1 (outcome) to mission 1, site 2 (choice) (1 site skipped, not recorded)",
+        "pilot jump from mission 1, questionnaire 1 to preference of mission 2",
+        "pilot jump from mission 2, site 2 (choice) to mission 2, questionnaire 1 (2 sites skipped, not recorded)"]
 
 
 def test_a_session_with_jumps_resumes_where_it_stopped(tmp_path):

@@ -37,6 +37,8 @@ async def test_at_80x24_agree_waits_for_the_end_of_the_text() -> None:
         assert app.focused is screen.query_one("#decline", Button)  # Tab skips the disabled button
         await pilot.press("shift+tab", "enter")
         assert app.focused is body and app.answers == []  # neither the click nor Enter agreed
+        await pilot.pause()
+        assert T("consent.read_to_end").split(":")[0] in _shown(app)  # Enter did not replace what it says
         await pilot.press("pagedown")
         await pilot.pause()
         assert agree.disabled and body.scroll_y > 0  # scrolled, but not to the end yet

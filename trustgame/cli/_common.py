@@ -163,6 +163,14 @@ def add_population_arg(p: argparse.ArgumentParser) -> None:
                         "calibrated to the human studies)")
 
 
+def add_human_wh_args(p: argparse.ArgumentParser) -> None:
+    """``--human-wh W`` or ``--human-wh-dist DIST``: the simulated participants' true health weights, one
+    value or a distribution in place of the population's (``load_population_arg`` applies them)."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default: drawn from the population)")
+    g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
+
+
 def load_population_arg(args: argparse.Namespace):
     """The population named by ``--population`` (or the default) with the command's model-check overrides
     (``--human-wh``, ``--human-wh-dist``, ``--human-kappa`` where the command has them)."""

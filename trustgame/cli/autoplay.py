@@ -8,6 +8,7 @@ import sys
 from trustgame.cli import CliError
 from trustgame.cli._common import (
     add_check_failure_rate,
+    add_human_wh_args,
     add_override_args,
     add_population_arg,
     add_sessions_dir,
@@ -31,9 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed of the simulated participants (default 1)")
     add_sessions_dir(p, "the sessions folder to write to", old=("--out",))
     p.add_argument("--jobs", type=int, default=1, metavar="J", help="participants played in parallel processes (default 1)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default: drawn from the population)")
-    g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
+    add_human_wh_args(p)
     add_population_arg(p)
     add_check_failure_rate(p)
     p.add_argument("--input", choices=("mixed", "keyboard", "mouse"), default="mixed",

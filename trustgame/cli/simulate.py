@@ -10,6 +10,7 @@ from typing import Any
 from trustgame.cli import CliError
 from trustgame.cli._common import (
     add_check_failure_rate,
+    add_human_wh_args,
     add_override_args,
     add_population_arg,
     add_sessions_dir,
@@ -26,9 +27,7 @@ HELP = "Simulated participants play all three strategies (counterbalanced) and w
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--participants", type=int, default=12, metavar="N", help="number of simulated participants")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--human-wh", type=float, metavar="W", help="true health weight of every participant (default: drawn from the population)")
-    g.add_argument("--human-wh-dist", metavar="DIST", help="draw true health weights, e.g. beta:2,2 or uniform:0.2,0.9")
+    add_human_wh_args(p)
     p.add_argument("--human-kappa", type=float, metavar="K",
                    help="every simulated participant's own rationality κ (default: drawn from the population)")
     add_population_arg(p)

@@ -79,6 +79,17 @@ def add_override_args(p: argparse.ArgumentParser) -> None:
                         "--set model.robot_wh=0.7 --set model.irl_prior=[2,2]")
 
 
+def wants_shortcuts(args: argparse.Namespace) -> bool:
+    """The command line gives ``--strategy``, ``--missions`` or ``--sites`` (shortcuts for overrides)."""
+    return bool(getattr(args, "strategy", None) or getattr(args, "missions", None) is not None
+                or getattr(args, "sites", None) is not None)
+
+
+def wants_overrides(args: argparse.Namespace) -> bool:
+    """The command line asks for a variant of the study: a shortcut or a ``--set``."""
+    return bool(getattr(args, "overrides", None)) or wants_shortcuts(args)
+
+
 def overrides_arg(args: argparse.Namespace) -> list:
     """The overrides the command line asks for (shortcuts first, ``--set`` last, so ``--set`` wins),
     validated only as assignments: the study's own validation judges their values."""
@@ -88,10 +99,8 @@ def overrides_arg(args: argparse.Namespace) -> list:
     sets = getattr(args, "overrides", None) or []
     strategies = getattr(args, "strategy", None) or []
     missions, sites = getattr(args, "missions", None), getattr(args, "sites", None)
-    if not (sets or strategies or missions is not None or sites is not None):
-        return []
     found = []
-    if strategies or missions is not None or sites is not None:
+    if wants_shortcuts(args):
         with user_errors():
             found = shortcuts(raw_study(study_path(args)), strategies, missions, sites)
     for text in sets:

@@ -151,12 +151,12 @@ def population_summary(pf) -> str:
 
 def check_population(path: Path, args: argparse.Namespace) -> int:
     from trustgame.cli import CliError
+    from trustgame.cli._common import wants_overrides
     from trustgame.study.populations import load_population
     from trustgame.study.printable import printable
     from trustgame.study.validation import StudyError
 
-    if any(getattr(args, name, None) for name in ("overrides", "strategy")) or \
-            any(getattr(args, name, None) is not None for name in ("missions", "sites")):
+    if wants_overrides(args):
         raise CliError(f"{path} is a population file: --set and the variant options are for study files")
     try:
         pf = load_population(path)

@@ -19,6 +19,7 @@ from trustgame.cli._common import (
     load_population_arg,
     load_study_arg,
     user_errors,
+    wants_overrides,
 )
 from trustgame.cli._progress import Progress, jobs, jobs_argument
 
@@ -91,13 +92,13 @@ def _compare(args: argparse.Namespace) -> int:
     from trustgame.study.printable import printable
 
     files = [Path(f) for f in args.compare]
-    wants_overrides = bool(args.overrides or args.strategy or args.missions is not None or args.sites is not None)
+    variant = wants_overrides(args)
     if len(files) > 2:
         raise CliError(f"--compare: give at most two study files (got {len(files)})")
-    if len(files) == 2 and wants_overrides:
+    if len(files) == 2 and variant:
         raise CliError("--compare A.toml B.toml compares two study files as written; to compare a study with a "
                        "variant of it, give one file (B) or none, with the overrides")
-    if not files and not wants_overrides:
+    if not files and not variant:
         raise CliError("--compare needs two study files, one (compared with --study or the default study), or "
                        "the overrides that make design B (--set, --strategy, --missions, --sites)")
     base = argparse.Namespace(**{**vars(args), "overrides": [], "strategy": [], "missions": None, "sites": None})

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import asyncio
 import inspect
-import socket
 import sys
 import time
 from pathlib import Path
@@ -16,12 +15,7 @@ from aiohttp import web
 from textual_serve.server import Server
 
 from trustgame.remote import textual_serve_compat as compat
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from trustgame.remote.serve_process import free_port
 
 
 def test_serve_runs_the_application_make_app_builds() -> None:

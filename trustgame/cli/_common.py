@@ -123,6 +123,12 @@ def fixed_order(args: argparse.Namespace, study) -> int | None:
     return index
 
 
+def sim_order(fixed: int | None, index: int, study) -> int:
+    """The order simulated participant ``index`` plays: ``fixed`` (:func:`fixed_order`), else
+    counterbalanced by its index."""
+    return index % len(study.orders) if fixed is None else fixed
+
+
 def study_path(args: argparse.Namespace) -> Path | None:
     """``--study`` as a Path (None: the default study); a file that is not there is one message."""
     if args.study and not Path(args.study).is_file():

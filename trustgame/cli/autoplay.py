@@ -15,6 +15,7 @@ from trustgame.cli._common import (
     add_study_args,
     fixed_order,
     load_study_arg,
+    sim_order,
 )
 
 HELP = ("Simulated participants play the real game headless (key presses and clicks) and write full "
@@ -89,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
             continue
         tasks.append(AutoplayTask(study=study, sessions_root=str(root), participant_id=pid, participant=people[index],
                                   seed=seed,
-                                  order=index % len(study.orders) if fixed is None else fixed, stop_after=args.stop_after,
+                                  order=sim_order(fixed, index, study), stop_after=args.stop_after,
                                   hands=args.input, check_failure_rate=args.check_failure_rate,
                                   population=population))
     t0 = time.perf_counter()

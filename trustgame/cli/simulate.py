@@ -18,6 +18,7 @@ from trustgame.cli._common import (
     fixed_order,
     load_population_arg,
     load_study_arg,
+    sim_order,
     user_errors,
     wants_overrides,
 )
@@ -149,7 +150,7 @@ def _play(task) -> Path:
     study, population, root, p, seed, check_failure_rate, fixed, prefix = task
     pid = f"{prefix}_{p.index + 1:04d}"
     with user_errors():
-        proto = Protocol.start(study, root, pid, "sim", order=p.index % len(study.orders) if fixed is None else fixed,
+        proto = Protocol.start(study, root, pid, "sim", order=sim_order(fixed, p.index, study),
                                simulated=participant_record(p, seed, population.name))
     try:
         play_through(proto, SimulatedDriver(study.model, p, seed=seed, check_failure_rate=check_failure_rate,

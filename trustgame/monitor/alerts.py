@@ -35,7 +35,7 @@ from trustgame.monitor.snapshot import (
     DiskState,
     SessionRow,
 )
-from trustgame.study.live import LiveSession, step_words
+from trustgame.study.live import SUSPENDED, LiveSession, step_words
 from trustgame.study.reader import SessionInfo, Unreadable
 from trustgame.study.schema import EVENTS_FILE
 from trustgame.study.timestamps import parse_utc
@@ -99,7 +99,7 @@ def _unknown(row: SessionRow, live: LiveSession, options: MonitorOptions, now: d
 
 
 def _suspended(row: SessionRow, live: LiveSession, options: MonitorOptions, now: datetime) -> Alert | None:
-    if row.state != "suspended" or live.process_event is None:
+    if row.state != SUSPENDED or live.process_event is None:
         return None
     e = live.process_event
     reason = f" ({e['reason']})" if e.get("reason") else ""
@@ -113,7 +113,7 @@ OPEN_WORDS = {"withdraw_dialog": "the withdraw dialog has been open", "stopped":
 
 def _interrupted_now(row: SessionRow, live: LiveSession, options: MonitorOptions, now: datetime) -> Alert | None:
     """The game shows an interruption now (its ``interruption_began`` is logged, its end not yet)."""
-    if row.state in (NOT_RUNNING, "suspended", EXPIRED) or not row.in_progress:
+    if row.state in (NOT_RUNNING, SUSPENDED, EXPIRED) or not row.in_progress:
         return None
     began = next((e for e in live.interruptions if e.get("cause") != "too_small"), None)
     if began is None:
@@ -127,7 +127,7 @@ def _interrupted_now(row: SessionRow, live: LiveSession, options: MonitorOptions
 
 
 def _expired(row: SessionRow, live: LiveSession, options: MonitorOptions, now: datetime) -> Alert | None:
-    if row.state != "expired":
+    if row.state != EXPIRED:
         return None
     return Alert(NOTICE, "expired",
                  f"{row.participant}'s session was left in progress longer than its resume limit "
@@ -180,7 +180,7 @@ def _interrupted(row: SessionRow, events: Sequence[Mapping[str, Any]], now: date
 def _window(row: SessionRow, events: Sequence[Mapping[str, Any]], now: datetime) -> Alert | None:
     """The terminal is smaller than the game needs right now: the participant sees "please enlarge".
     Its size is the last ``resize`` event's, or the first size, in ``session.json``'s environment."""
-    if not row.in_progress or row.state in ("suspended", "not running"):
+    if not row.in_progress or row.state in (SUSPENDED, NOT_RUNNING):
         return None
     size: Any = None
     when = None

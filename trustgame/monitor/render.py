@@ -20,25 +20,28 @@ from rich.text import Text
 from trustgame.monitor.alerts import clock, mib
 from trustgame.monitor.snapshot import (
     CRITICAL,
+    EXPIRED,
     IDLE,
     INTERRUPTED,
     NOT_RUNNING,
     NOTICE,
     PLAYING,
+    UNKNOWN,
     WARNING,
     Alert,
     OrderState,
     SessionRow,
     Snapshot,
 )
+from trustgame.study.live import SUSPENDED
 from trustgame.study.printable import printable
 
 DASH = "–"
 LEVEL_STYLE = {CRITICAL: "bold red", WARNING: "yellow", NOTICE: "dim"}
 LEVEL_MARK = {CRITICAL: "‼", WARNING: "!", NOTICE: "·"}
 """A symbol per level, so urgency is never told by colour alone."""
-STATE_STYLE = {PLAYING: "green", IDLE: "yellow", "suspended": "yellow", NOT_RUNNING: "bold red", "unknown": "yellow",
-               "completed": "", "withdrawn": "magenta", "aborted": "magenta", "expired": "dim",
+STATE_STYLE = {PLAYING: "green", IDLE: "yellow", SUSPENDED: "yellow", NOT_RUNNING: "bold red", UNKNOWN: "yellow",
+               "completed": "", "withdrawn": "magenta", "aborted": "magenta", EXPIRED: "dim",
                **dict.fromkeys(INTERRUPTED.values(), "yellow"), "interrupted": "yellow"}
 ON_SCREEN_STATES = frozenset((PLAYING, IDLE, "interrupted", *INTERRUPTED.values()))
 """States whose step is on the participant's screen now (the ``for`` column counts its time)."""

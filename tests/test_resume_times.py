@@ -63,6 +63,12 @@ def trial(folder, mission: int, site: int) -> dict[str, str]:
                 if (r["mission"], r["site"]) == (str(mission), str(site)))
 
 
+def choice_event(folder, mission: int, site: int) -> dict:
+    """The one choice event logged at ``site`` of ``mission``."""
+    [choice] = [e for e in events(folder, "choice") if e["key"] == ["site", mission, site]]
+    return choice
+
+
 def resume(study, root, pid, world, *, replay_tick: float = 0.0):
     """Start ``pid`` again; while it replays its log, every clock reading takes ``replay_tick`` seconds."""
     world.tick = replay_tick
@@ -91,7 +97,7 @@ def test_the_mission_clock_and_the_decision_time_go_on_from_where_the_participan
     world.wait(2.0)
     assert back.mission_clock() == pytest.approx(shown_at + 9.0, abs=1e-5)
     back.answer(answer(site))
-    [choice] = [e for e in events(back.session_dir, "choice") if e["key"] == ["site", 1, 2]]
+    choice = choice_event(back.session_dir, 1, 2)
     assert choice["rt_s"] == pytest.approx(9.0) and choice["interrupted_s"] == 0.0
     assert choice["mission_clock_s"] == pytest.approx(shown_at + 9.0)
     while not back.finished:
@@ -125,7 +131,7 @@ def test_interruptions_before_leaving_count_in_the_resumed_answer_and_the_clock_
     back.answer(None)
     world.wait(1.5)
     back.answer(answer(back.step))
-    [choice] = [e for e in events(back.session_dir, "choice") if e["key"] == ["site", 1, 1]]
+    choice = choice_event(back.session_dir, 1, 1)
     assert choice["rt_s"] == pytest.approx(10.5) and choice["interrupted_s"] == pytest.approx(5.0)
     assert choice["mission_clock_s"] == pytest.approx(shown_at + 5.5)
     back.close()
@@ -144,7 +150,7 @@ def test_after_a_kill_the_step_counts_up_to_the_last_event_its_process_logged(tm
     back.answer(None)
     world.wait(1.0)
     back.answer(answer(back.step))
-    [choice] = [e for e in events(back.session_dir, "choice") if e["key"] == ["site", 1, 1]]
+    choice = choice_event(back.session_dir, 1, 1)
     assert choice["rt_s"] == pytest.approx(5.0)
     back.close()
 
@@ -169,7 +175,7 @@ def test_a_step_left_twice_adds_up_all_its_sittings(tmp_path, world):
     world.wait(2.0)
     third.answer(answer(third.step))
     third.close()
-    [choice] = [e for e in events(third.session_dir, "choice") if e["key"] == ["site", 2, 3]]
+    choice = choice_event(third.session_dir, 2, 3)
     assert choice["rt_s"] == pytest.approx(9.0)
     assert len([e for e in events(third.session_dir, "interruption") if e["cause"] == "suspended"]) == 2
 
@@ -252,7 +258,7 @@ def test_a_session_of_schema_version_6_times_its_resumed_step_anew_as_its_codebo
     world.wait(2.0)
     back.answer(answer(back.step))
     back.close()
-    [choice] = [e for e in events(back.session_dir, "choice") if e["key"] == ["site", 1, 2]]
+    choice = choice_event(back.session_dir, 1, 2)
     assert choice["rt_s"] == pytest.approx(2.0)  # its codebook: timed anew when shown again
     assert choice["mission_clock_s"] == pytest.approx(shown_at + 9.0)  # the clock is right either way
 

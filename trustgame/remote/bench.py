@@ -39,7 +39,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from trustgame.bench import register
-from trustgame.remote.serve_process import Tab as BrowserTab, free_port, serve_process
+from trustgame.remote.serve_process import KEYS, Tab as BrowserTab, free_port, serve_process
 from trustgame.resources import default_study_path
 
 KEYPRESS_LIMIT_MS = 100.0
@@ -51,7 +51,7 @@ LEVELS = (1, 2, 4, 8, 12, 16, 20, 24, 32, 40)
 MEMORY_TABS = 4
 TIME_BUDGET_S = 240.0
 IDLE_S = 3.0
-RIGHT = "\x1b[C"
+RIGHT = KEYS["right"]
 PANEL_SESSIONS = 500
 _results: dict[str, float] = {}
 
@@ -68,7 +68,7 @@ async def _open_tab(http, port: int, n: int) -> Tab:
     await tab.expect("participant ID", timeout=120, since=0)
     await tab.key(f"bench{n:03d}\r", "Consent to take part")
     await asyncio.sleep(0.5)
-    await tab.key("\x1b[F", "goes to the buttons")  # End: "I agree" waits for the end of the consent text
+    await tab.key(KEYS["end"], "goes to the buttons")  # End: "I agree" waits for the end of the consent text
     mark = len(tab.raw)
     await tab.send("\t")  # focus "I agree" (the first button)
     for attempt in range(4):  # then Enter presses it; on a busy machine an early one can be lost: again

@@ -304,9 +304,14 @@ TABLES: dict[str, tuple[Column, ...]] = {TRIALS_FILE: _TRIAL, MISSIONS_FILE: _MI
 """Every CSV's columns with their meanings and domains."""
 
 
+def rules_of(version: Any) -> int:
+    """The schema version whose rules a session recorded as ``version`` follows (an unknown one: the current)."""
+    return version if version in READABLE_SCHEMA_VERSIONS else SCHEMA_VERSION
+
+
 def csv_columns(name: str, version: int | None = SCHEMA_VERSION) -> tuple[str, ...]:
-    """The columns of CSV ``name`` in a session of schema ``version`` (an unknown version: the current)."""
-    v = version if version in READABLE_SCHEMA_VERSIONS else SCHEMA_VERSION
+    """The columns of CSV ``name`` in a session of schema ``version`` (:func:`rules_of`)."""
+    v = rules_of(version)
     return tuple(c.name for c in TABLES[name] if c.since <= v)
 
 AGENT_COLUMNS: dict[str, frozenset[str]] = {name: frozenset(c.name for c in cols if c.from_agent)

@@ -126,7 +126,7 @@ class Stepper:
         begins = step_kinds.replayed_events(kinds) | {JUMP_EVENT}  # after these, another step is current
         earlier = earlier_sittings(log.events, begins, {n.kind.event for n in notices},
                                    current.kind.shown_event if current is not None else None)
-        carry = int(state.recorder.info.get("schema_version") or 1) >= schema.RESUMED_TIMES_SINCE
+        carry = schema.rules_of(state.recorder.info.get("schema_version")) >= schema.RESUMED_TIMES_SINCE
         state.resumed_at, state.left_utc = current.key if current else None, earlier.left_utc
         clock_ran = ms is not None and ms.clock.running
         if ms is not None:

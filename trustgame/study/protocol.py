@@ -148,7 +148,7 @@ class Protocol:
             recorder.update_session(**lagging)
         notices = [] if proto.finished else step_kinds.on_resume(study, proto._kinds)
         if notices:
-            stepper.show_first(notices, log, proto._kinds)
+            stepper.show_first(notices, log)
         return proto
 
     # -- public API -----------------------------------------------------------------------------------

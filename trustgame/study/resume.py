@@ -46,6 +46,8 @@ class ReplayLog:
     """The first showing of each step, by (its event kind, *its key)."""
     recorded_by: str
     """The trustgame version that recorded the session (named when this one diverges from it)."""
+    replayed: frozenset[str]
+    """The event kinds that answer a planned step (after one, another step is current)."""
 
     @classmethod
     def read(cls, recorder: SessionRecorder, replayed: Collection[str]) -> ReplayLog:
@@ -54,7 +56,8 @@ class ReplayLog:
         return cls(recorder.path / schema.EVENTS_FILE, events,
                    tuple(e for e in events if e.get("kind") in replayed and "key" in e),
                    {(e.get("kind"), *e["key"]): e for e in reversed(events) if isinstance(e.get("key"), list)},
-                   dict(recorder.info.get("versions") or {}).get("trustgame", "an unknown version"))
+                   dict(recorder.info.get("versions") or {}).get("trustgame", "an unknown version"),
+                   frozenset(replayed))
 
     @property
     def end(self) -> dict[str, Any] | None:

@@ -113,8 +113,7 @@ class Stepper:
                     self.apply(event["value"], event.get("rt_s"), event.get("mission_clock_s"), event.get("utc"),
                                event.get("interrupted_s"), event.get("earlier_s"))
 
-    def show_first(self, notices: Sequence[step_kinds.Planned], log: ReplayLog,
-                   kinds: Sequence[step_kinds.StepKind]) -> None:
+    def show_first(self, notices: Sequence[step_kinds.Planned], log: ReplayLog) -> None:
         """A resume shows on-resume ``notices`` before the step it resumed at, which then goes on where the
         participant left it (its earlier sittings, from the replayed ``log``): its mission clock, standing
         still while the notices are up, reads what it read then (the replay took no time of it); its kind
@@ -123,8 +122,7 @@ class Stepper:
         seconds carry those of the earlier sittings."""
         state, ms = self._state, self._state.mission
         current = self._course.planned()
-        begins = step_kinds.replayed_events(kinds) | {JUMP_EVENT}  # after these, another step is current
-        earlier = earlier_sittings(log.events, begins, {n.kind.event for n in notices},
+        earlier = earlier_sittings(log.events, log.replayed, {n.kind.event for n in notices},
                                    current.kind.shown_event if current is not None else None)
         carry = schema.rules_of(state.recorder.info.get("schema_version")) >= schema.RESUMED_TIMES_SINCE
         state.resumed_at, state.left_utc = current.key if current else None, earlier.left_utc

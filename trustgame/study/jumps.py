@@ -142,8 +142,7 @@ class Jumps:
         the log does not fit the study)."""
         where = f"{self._events}: event seq {event.get('seq')} jumps"
         try:
-            j = plan_jump(self._course.plan, self._course.pos, str(event.get("target")), event.get("mission"),
-                          self._n_missions)
+            j = self.plan(str(event.get("target")), event.get("mission"))
         except ValueError as exc:
             raise ValueError(f"{where} from {event['key']}: {exc}") from None
         if list(j.to_key) != event.get("to"):

@@ -394,12 +394,6 @@ class SiteKind(StepKind):
     def validate(self, study: StudyConfig, key: Key, value: Any) -> steps.Choice:
         return steps.as_choice(value)
 
-    def resumed(self, view: steps.Step, earlier: EarlierSittings) -> steps.Step:
-        """The clock on the top bar shows what it showed when the participant left."""
-        if not isinstance(view, steps.Site):
-            return view
-        return dataclasses.replace(view, mission_clock_s=view.mission_clock_s + earlier.net_s)
-
     def commit(self, state: SessionState, key: Key, value: Any, rt: float | None) -> None:
         state.current_mission.action = value
         state.current_mission.decision_rt = _nan_if_none(rt)

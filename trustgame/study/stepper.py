@@ -116,9 +116,9 @@ class Stepper:
     def show_first(self, notices: Sequence[step_kinds.Planned], log: ReplayLog) -> None:
         """A resume shows on-resume ``notices`` before the step it resumed at, which then goes on where the
         participant left it (its earlier sittings, from the replayed ``log``): its mission clock, standing
-        still while the notices are up, reads what it read then (the replay took no time of it); its kind
-        may show it as it was then (``StepKind.resumed``: a search goes on where it stood); and where the
-        session's codebook says so (``schema.RESUMED_TIMES_SINCE``) its response time and interrupted
+        still while the notices are up, reads what it read then (the replay took no time of it), and its
+        view is built again at that reading; its kind may show it as it was then (``StepKind.resumed``: a
+        search goes on where it stood); and where the session's codebook says so (``schema.RESUMED_TIMES_SINCE``) its response time and interrupted
         seconds carry those of the earlier sittings."""
         state, ms = self._state, self._state.mission
         current = self._course.planned()
@@ -129,7 +129,7 @@ class Stepper:
         clock_ran = ms is not None and ms.clock.running
         if ms is not None:
             ms.clock.hold(ms.clock.read(at=state.replayed_at) + (earlier.net_s if clock_ran else 0.0))
-        step = current.kind.resumed(self.step, earlier) if current is not None else self.step
+        step = self.step if current is None else current.kind.resumed(current.kind.view(state, current.key), earlier)
         self._course.show_first(notices, (step, clock_ran, earlier if carry else EarlierSittings()))
         self.enter()
 

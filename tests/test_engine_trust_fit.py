@@ -130,3 +130,20 @@ def test_compiled_and_interpreted_fits_give_the_same_bits_and_the_warm_model_the
         cold = trust.fit(trust.initial_guess(t[:1]), t[None, :k], ns[None, :k], nf[None, :k], B)
         ll = trust.log_likelihood(runs[True][k - 2], t[None, :k], ns[None, :k], nf[None, :k])[0]
         assert ll == pytest.approx(trust.log_likelihood(cold, t[None, :k], ns[None, :k], nf[None, :k])[0], abs=1e-7)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_histories_whose_counts_move_together_fit_to_the_scipy_optimum_in_both_kernels(seed):
+    """Ratings that skip sites (both n_s and n_f change between two of them) take the sweep that evaluates
+    α and β at every rating (``kernels._sweep_*3``); a mission never produces them, so only this tests it."""
+    rng = np.random.default_rng(100 + seed)
+    t, ns, nf = synthetic(rng, 41, rng.uniform([5, 5, 2, 2], [120, 120, 40, 40]))
+    keep = np.r_[0, np.sort(rng.choice(np.arange(1, 41), 14, replace=False))]
+    t, ns, nf = t[keep], ns[keep], nf[keep]
+    assert np.any((np.diff(ns) != 0) & (np.diff(nf) != 0))
+    start = trust.initial_guess(t[:1])
+    ours = {c: trust.fit(start, t[None], ns[None], nf[None], B, compiled=c) for c in (False, True)}
+    assert np.array_equal(ours[False], ours[True])
+    ref = trust.fit_scipy(start[0], t, ns, nf, B)
+    ll_ours = trust.log_likelihood(ours[True], t[None], ns[None], nf[None])[0]
+    assert ll_ours >= trust.log_likelihood(ref[None], t[None], ns[None], nf[None])[0] - 1e-6

@@ -434,12 +434,13 @@ def _newton_steps(rows: IntVec, n: int, theta: FloatRows, g: FloatRows, h: np.nd
                 for q in range(p + 1):  # the lower triangle, row by row
                     nw[i * lanes + j] = hr[p, q]
                     i += 1
+        o_th, o_g, o_h = _N_TH * lanes, _N_G * lanes, _N_H * lanes  # the slots' offsets
         for j in range(m):  # the vectorised loop
-            t0, t1, t2, t3 = nw[j], nw[lanes + j], nw[2 * lanes + j], nw[3 * lanes + j]
-            g0, g1, g2, g3 = nw[4 * lanes + j], nw[5 * lanes + j], nw[6 * lanes + j], nw[7 * lanes + j]
-            h00, h10, h11, h20 = nw[8 * lanes + j], nw[9 * lanes + j], nw[10 * lanes + j], nw[11 * lanes + j]
-            h21, h22, h30, h31 = nw[12 * lanes + j], nw[13 * lanes + j], nw[14 * lanes + j], nw[15 * lanes + j]
-            h32, h33 = nw[16 * lanes + j], nw[17 * lanes + j]
+            t0, t1, t2, t3 = nw[o_th + j], nw[o_th + lanes + j], nw[o_th + 2 * lanes + j], nw[o_th + 3 * lanes + j]
+            g0, g1, g2, g3 = nw[o_g + j], nw[o_g + lanes + j], nw[o_g + 2 * lanes + j], nw[o_g + 3 * lanes + j]
+            h00, h10, h11, h20 = nw[o_h + j], nw[o_h + lanes + j], nw[o_h + 2 * lanes + j], nw[o_h + 3 * lanes + j]
+            h21, h22, h30 = nw[o_h + 4 * lanes + j], nw[o_h + 5 * lanes + j], nw[o_h + 6 * lanes + j]
+            h31, h32, h33 = nw[o_h + 7 * lanes + j], nw[o_h + 8 * lanes + j], nw[o_h + 9 * lanes + j]
             f0 = not (((t0 <= lo[0]) & (g0 > 0.0)) | ((t0 >= hi[0]) & (g0 < 0.0)))  # free?
             f1 = not (((t1 <= lo[1]) & (g1 > 0.0)) | ((t1 >= hi[1]) & (g1 < 0.0)))
             f2 = not (((t2 <= lo[2]) & (g2 > 0.0)) | ((t2 >= hi[2]) & (g2 < 0.0)))
@@ -473,7 +474,7 @@ def _newton_steps(rows: IntVec, n: int, theta: FloatRows, g: FloatRows, h: np.nd
             x2 = (y2 - l32 * x3) * i2
             x1 = (y1 - l21 * x2 - l31 * x3) * i1
             x0 = (y0 - l10 * x1 - l20 * x2 - l30 * x3) * i0
-            nw[j], nw[lanes + j], nw[2 * lanes + j], nw[3 * lanes + j] = x0, x1, x2, x3  # the step, over θ
+            nw[o_th + j], nw[o_th + lanes + j], nw[o_th + 2 * lanes + j], nw[o_th + 3 * lanes + j] = x0, x1, x2, x3  # step, over θ
         for j in range(m):
             r = rows[b0 + j]
             st, gr = step[r], g[r]

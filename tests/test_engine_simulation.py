@@ -186,3 +186,21 @@ def test_kernels_compile_without_a_writable_cache(monkeypatch):
         assert calls == [True, False] * len(kernels._KERNELS) and callable(ns.fit_rows)
     finally:
         kernels.compiled.cache_clear()  # the next caller compiles (or loads) the real kernels again
+
+
+def test_mission_jitter_scales_each_missions_starting_alpha_beta_by_its_own_lognormal_draw():
+    still = reference_population().with_(mission_jitter=0.0)
+    jittered = still.with_(mission_jitter=0.4)
+    people = sample_participants(3, seed=5, population=still)
+    rows = [p for p in people for _ in (1, 2, 3)]
+    seeds, positions = [5] * len(rows), [1, 2, 3] * len(people)
+    base = HumanBatch(CFG, still, rows, seeds, positions).params
+    moved = HumanBatch(CFG, jittered, rows, seeds, positions).params
+    assert np.array_equal(moved[:, 2:], base[:, 2:])  # w_s, w_f are the participant's own in every mission
+    log_ratio = np.log(moved[:, :2] / base[:, :2]).reshape(len(people), 3, 2)
+    assert np.all(np.abs(log_ratio) > 0) and np.all(np.abs(log_ratio) < 0.4 * 6)
+    assert np.all(np.ptp(log_ratio, axis=1) > 0)  # each mission its own start, not the person's once
+    assert 0.2 < log_ratio.std() < 0.6  # about σ = 0.4 on the log scale
+    alone = HumanBatch(CFG, jittered, rows[4:5], seeds[4:5], positions[4:5]).params
+    assert np.array_equal(alone[0], moved[4])
+    assert np.array_equal(HumanBatch(CFG, jittered, rows, seeds, positions, compiled=False).params, moved)

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 from trustgame.cli._common import add_sessions_dir
 from trustgame.study.schema import MISSIONS_FILE, RUN_MODES, TRIALS_FILE
+from trustgame.study.timestamps import display_utc
 
 if TYPE_CHECKING:  # pragma: no cover
     from trustgame.study.reader import SessionInfo
@@ -41,7 +42,7 @@ def rows(sessions: list[SessionInfo]) -> list[list[str]]:
     out = []
     for s in sessions:
         k = s.order_index
-        created = s.created_utc[:19].replace("T", " ")
+        created = display_utc(s.created_utc)
         mode = f"{s.run_mode}*" if s.variant else s.run_mode
         out.append([printable(cell) for cell in (mode, s.participant_id, s.status, "" if k is None else str(k),
                                                  _progress(s), created, s.path.name)])

@@ -40,6 +40,7 @@ from trustgame.study.schema import (
     SESSION_FILES,
     TRIALS_FILE,
 )
+from trustgame.study.timestamps import display_utc
 
 STAGE_COMPLETE = "complete"
 STAGE_AWAITING_RATING = "awaiting trust rating"
@@ -294,7 +295,7 @@ def _unended(began: Mapping[str, Any], cut: bool) -> str:
     """An interruption without an end: ``cut`` when a later process took over (its own stopped with it
     open: a kill or a crash); else the log's last word on it (the game may still be showing it)."""
     cause = str(began.get("cause"))
-    when = str(began.get("start_utc") or began.get("utc", ""))[:19].replace("T", " ")
+    when = display_utc(began.get("start_utc") or began.get("utc"))
     fate = ("was still open when its process stopped (no end logged)" if cut else
             "has no end in the log (open now, or its process stopped with it open)")
     return f"{BEGAN_WORDS.get(cause, cause.replace('_', ' ') + ' began')} at {step_words(began.get('step'))}, {when} UTC, and {fate}"
@@ -305,7 +306,7 @@ def _session_notes(events: list[dict[str, Any]]) -> list[str]:
     pairing = OpenInterruptions()
     for e in events:
         kind = e.get("kind")
-        when = str(e.get("utc", ""))[:19].replace("T", " ")
+        when = display_utc(e.get("utc"))
         found = pairing.feed(e)
         if found is not None and found[0] == "cut":
             notes.extend(_unended(began, cut=True) for began in found[1])

@@ -10,6 +10,7 @@ from rich.text import Text
 
 from trustgame.replay.load import STAGE_COMPLETE, MissionReplay, SessionReplay, SiteReplay
 from trustgame.replay.plot import column_bars
+from trustgame.study.timestamps import display_utc
 from trustgame.tui.formatting import choice_word
 
 DASH = "–"
@@ -52,7 +53,7 @@ def header_text(session: SessionReplay) -> Text:
     order = " → ".join(f"{j}. {strategy_label(s)}" for j, s in enumerate(session.strategy_order, 1))
     known = lambda value: "?" if value is None else value  # noqa: E731
     text.append(f"strategy order (#{known(s.order_index)}, {known(s.design)}): {order}")
-    text.append(f" · seed {known(s.seed)} · created {s.created_utc[:19].replace('T', ' ') or '?'} UTC")
+    text.append(f" · seed {known(s.seed)} · created {display_utc(s.created_utc) or '?'} UTC")
     if session.notes:
         text.append("\n⚠ " + " · ".join(session.notes), style="yellow")
     return text

@@ -34,3 +34,8 @@ def parse_utc(text: object) -> datetime | None:
     except ValueError:
         return None
     return t.replace(tzinfo=UTC) if t.tzinfo is None else t.astimezone(UTC)
+
+
+def display_utc(text: object) -> str:
+    """A session timestamp as people read it, to the second: ``2025-03-25 14:02:07`` ("" if there is none)."""
+    return str(text or "")[:19].replace("T", " ")

@@ -554,7 +554,8 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
     fv, f, slope, scale, dec = np.zeros(rows), np.zeros(rows), np.zeros(rows), np.ones(rows), np.zeros(rows)
     it, tries, phase = np.zeros(rows, np.int64), np.zeros(rows, np.int64), np.zeros(rows, np.int64)
     f_known = np.zeros(rows, np.bool_)
-    lanes, lanes_f, heads = np.arange(rows), np.zeros(rows, np.int64), np.zeros(rows, np.int64)
+    # the rows (their first n_d, n_f) whose next sweep is of the derivatives only / of −ℓ too; those at a Newton step
+    rows_d, rows_f, heads = np.arange(rows), np.zeros(rows, np.int64), np.zeros(rows, np.int64)
     w, inp = np.zeros(_W_SLOTS * _LANES), np.zeros(4 * _LANES * max(k_used, 1))
     nw = np.zeros(_N_SLOTS * _LANES)
     for r in range(rows):
@@ -562,26 +563,26 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
         for i in range(4):
             th[i] = min(max(th[i], lo[i]), hi[i])
     if have_model:  # the model's step: the new rating's terms only
-        _sweep(three, False, lanes, rows, theta, lt, l1t, ns, nf, k_used - 1, k_used, w, inp, fv, gk, hk)
+        _sweep(three, False, rows_d, rows, theta, lt, l1t, ns, nf, k_used - 1, k_used, w, inp, fv, gk, hk)
         for r in range(rows):
             gr, hr = g[r], h[r]
             for i in range(4):
                 gr[i] = model_g[r][i] + gk[r][i]
                 for j in range(4):
                     hr[i, j] = model_h[r][i][j] + hk[r][i, j]
-        _newton_steps(lanes, rows, theta, g, h, lo, hi, step, dec, nw)
+        _newton_steps(rows_d, rows, theta, g, h, lo, hi, step, dec, nw)
         for r in range(rows):
             if dec[r] <= full_dec:
                 th = theta[r]
                 for i in range(4):
                     th[i] = min(max(th[i] + step[r][i], lo[i]), hi[i])
     n_d, n_f = rows, 0
-    _sweep(three, False, lanes, rows, theta, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
+    _sweep(three, False, rows_d, rows, theta, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
     while n_d + n_f > 0:
         for j in range(n_d):
-            sweeps[lanes[j]] += 1
+            sweeps[rows_d[j]] += 1
         for j in range(n_f):
-            sweeps[lanes_f[j]] += 1
+            sweeps[rows_f[j]] += 1
         n_h = 0
         for r in range(rows):  # what the sweeps brought
             ph = phase[r]
@@ -652,15 +653,15 @@ def fit_rows(theta: FloatRows, lt: FloatRows, l1t: FloatRows, ns: FloatRows, nf:
             for i in range(4):
                 atr[i] = src[i]
             if ph in (_HEAD, _STUCK):
-                lanes[n_d] = r
+                rows_d[n_d] = r
                 n_d += 1
             else:
-                lanes_f[n_f] = r
+                rows_f[n_f] = r
                 n_f += 1
         if n_d > 0:
-            _sweep(three, False, lanes, n_d, at, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
+            _sweep(three, False, rows_d, n_d, at, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
         if n_f > 0:
-            _sweep(three, True, lanes_f, n_f, at, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
+            _sweep(three, True, rows_f, n_f, at, lt, l1t, ns, nf, 0, k_used, w, inp, fv, g, h)
 
 
 def _q_no_robot(x: float) -> float:
